@@ -1,0 +1,1 @@
+"""Reference grid solvers: spectral (pyfftw), finite differences (py-pde), finite elements (scikit-fem)."""

@@ -1,0 +1,114 @@
+"""``sphch``: run a scene, print its facts, list scene keys; study commands come as plugins.
+
+Exit codes: 0 ok; 1 a run that ended diverged or failed; 2 bad input (the message
+names the key, the value and what is allowed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from importlib.metadata import entry_points
+from pathlib import Path
+
+from . import scene as scenes
+from .methods import MethodError, available
+from .run import check_request, explicit_limit, simulate, write_result
+from .thermo import FreeEnergy, summary as thermo_summary
+
+
+def _scene_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", help="scene TOML file")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a scene key (repeatable), e.g. --set time.t_end=100")
+
+
+def _load(args) -> scenes.Scene:
+    return scenes.load(args.scene, scenes.parse_overrides(args.set))
+
+
+def cmd_info(args) -> int:
+    sc = _load(args)
+    fe = FreeEnergy.from_scene(sc)
+    c0 = sc["initial"].get("c0")
+    out = {"scene": args.scene, "thermodynamics": thermo_summary(fe, c0), "explicit_dt_limit": {}}
+    for name, m in sorted(available().items()):
+        if m.supports(sc) is None:
+            out["explicit_dt_limit"][name] = {"lap_bound": m.lap_bound(sc), "dt_max": explicit_limit(sc, m)}
+        else:
+            out["explicit_dt_limit"][name] = {"unsupported": m.supports(sc)}
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+def cmd_run(args) -> int:
+    sc = _load(args)
+    check_request(sc, args.method)
+    window = tuple(args.window) if args.window else None
+    summary, fields = simulate(sc, args.method, progress=True, window=window)
+    out = Path(args.out or f"runs/{Path(args.scene).stem}-{args.method}")
+    write_result(out, summary, fields)
+    status = summary["status"] + (f" at t = {summary['t_fail']:.6g}: {summary['reason']}"
+                                  if summary["status"] == "diverged" else
+                                  (f": {summary['reason']}" if summary["status"] == "failed" else ""))
+    print(f"{args.method}: {status}")
+    print(f"  steps {summary['steps']} (rejected {summary['rejected_steps']}), wall time "
+          f"{summary['wall_time_s']:.2f} s, mass drift {summary['mass_drift']:.2e}, "
+          f"energy increases {summary['energy_increases']}")
+    for key in ("exponent_canny", "exponent_contour"):
+        fit = summary[key]
+        if not math.isnan(fit["exponent"]):
+            print(f"  {key}: {fit['exponent']:.4f}  95% CI [{fit['ci_low']:.4f}, {fit['ci_high']:.4f}] "
+                  f"over t in [{fit['window'][0]:g}, {fit['window'][1]:g}] ({fit['n_points']} points)")
+    print(f"  written to {out}/summary.json, {out}/fields.npz")
+    return 0 if summary["status"] == "ok" else 1
+
+
+def cmd_keys(args) -> int:
+    print(scenes.keys_markdown())
+    return 0
+
+
+def cmd_methods(args) -> int:
+    for name, m in sorted(available().items()):
+        print(f"{name:10s} {m.description}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="sphch", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("run", help="run a scene with one method")
+    _scene_args(p)
+    p.add_argument("--method", default="sph", help="method name (sphch methods)")
+    p.add_argument("--out", help="result directory (default runs/SCENE-METHOD)")
+    p.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"),
+                   help="fit window of the coarsening exponent (default [t_end/60, t_end])")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("info", help="thermodynamic facts and explicit stability limits, as JSON")
+    _scene_args(p)
+    p.set_defaults(func=cmd_info)
+
+    sub.add_parser("keys", help="the table of scene keys").set_defaults(func=cmd_keys)
+    sub.add_parser("methods", help="the installed methods").set_defaults(func=cmd_methods)
+
+    for ep in entry_points(group="sphch.commands"):
+        ep.load()(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (scenes.SceneError, MethodError) as exc:
+        print(f"sphch: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,77 @@
+"""The contract between a method and the shared time schemes.
+
+Every method reduces the model of DESIGN §1 to the same semi-discrete system on its
+own nodes (grid points, particles, mesh vertices)::
+
+    dc/dt = M Lmu mu,        mu = f0'(c) - kappa Lc c + g(c),
+    g_i(c) = Gamma_i f_w'(c_i) / W_i,
+
+where ``Lmu`` is its no-flux (or periodic) Laplacian, ``Lc`` the Laplacian carrying the
+homogeneous part of c's boundary condition, ``W`` the nodal volume (quadrature)
+weights and ``Gamma`` the wall area belonging to each node (zero off walls). The
+discrete free energy whose variational derivative in the W inner product is mu is
+
+    F(c) = sum_i W_i f0(c_i) + kappa G(c) + sum_i Gamma_i f_w(c_i),
+
+with G(c) the method's discrete 1/2 int |grad c|^2 (= -1/2 c.W Lc c where W Lc is
+symmetric). Mass is sum_i W_i c_i.
+
+A method hands the schemes a ``Discretization``: the two Laplacians as functions,
+and the *resolvent* ``solve(a, b, r)`` that returns x with
+
+    (I - a Lmu + b Lmu Lc) x = r,
+
+which is all a linearly stabilised semi-implicit step needs (a = dt M S,
+b = dt M kappa). How it solves (a diagonal in Fourier space, a preconditioned
+Krylov method, a cached sparse factorisation) is the method's business; changing
+dt must not force the scheme to rebuild anything.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+Vector = np.ndarray
+
+
+@dataclass(frozen=True)
+class Discretization:
+    method: str
+    points: np.ndarray                      # (n, 2) node coordinates
+    weights: np.ndarray                     # (n,) W, volume per node
+    wall_measure: np.ndarray                # (n,) Gamma, wall area per node (zeros: no walls)
+    lap_mu: Callable[[Vector], Vector]      # Lmu v (no-flux / periodic)
+    lap_c: Callable[[Vector], Vector]       # Lc v (homogeneous part of c's condition)
+    solve: Callable[[float, float, Vector], Vector]   # x of (I - a Lmu + b Lmu Lc) x = r
+    gradient_energy: Callable[[Vector], float]        # G(c) = discrete 1/2 int |grad c|^2
+    sample: Callable[[Vector], np.ndarray]            # nodal values -> (ny, nx) on the sample grid
+    lap_bound: float                        # an upper bound of the spectral radius of -Lmu and -Lc
+    stats: dict = field(default_factory=dict)  # counters a method reports (solver iterations, ...)
+
+    @property
+    def n(self) -> int:
+        return len(self.weights)
+
+
+@dataclass(frozen=True)
+class Method:
+    """A method plugin, registered in the entry point group ``sphch.methods``.
+
+    ``supports(scene)``: None, or the reason this method cannot run the scene (an
+    unsupported boundary is a clear error, never a wrong answer).
+    ``lap_bound(scene)``: the spectral radius of its -Laplacian at the scene's
+    spacing, cheaply, for `sphch info` and the explicit-Euler stability check.
+    ``discretize(scene)``: a Discretization, stepped by the shared schemes; or
+    ``integrate(scene, times, progress)``: a Trajectory, for a method that keeps its
+    own time stepping (``fd-pypde``, py-pde's solver as a py-pde user runs it).
+    """
+
+    name: str
+    supports: Callable
+    lap_bound: Callable
+    discretize: Callable | None = None
+    integrate: Callable | None = None
+    description: str = ""

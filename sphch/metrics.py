@@ -1,0 +1,111 @@
+"""What is measured on a run (DESIGN §3), on fields sampled to a cell-centred grid.
+
+- ``omega_canny``: the seed's interface size, Canny edge pixels (scikit-image) times
+  the grid spacing;
+- ``omega_contour``: total length of the c = 1/2 level set by marching squares;
+- ``epsilon``: (Omega_a - Omega_b)^2 / Omega_b^2, the seed's eq. (27);
+- ``power_law``: exponent of Omega ~ t^p over a window, with a 95 % interval
+  (theory: p = -1/3, Lifshitz-Slyozov, seed eq. 26).
+Periodic axes are handled by wrapping the field before edge detection or
+contouring, so an interface crossing the seam is measured once, whole.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+from skimage import feature, measure
+
+CANNY_SIGMA = 1.0
+CANNY_LOW, CANNY_HIGH = 0.1, 0.2  # scikit-image's defaults, in units of c per pixel, made explicit
+PAD = 8  # cells of wrap / mirror padding; > 4 sigma of the Canny smoothing
+
+
+def _padded(field: np.ndarray, periodic: tuple[bool, bool], pad: int) -> np.ndarray:
+    out = np.pad(field, ((pad, pad), (0, 0)), mode="wrap" if periodic[1] else "symmetric")
+    return np.pad(out, ((0, 0), (pad, pad)), mode="wrap" if periodic[0] else "symmetric")
+
+
+def omega_canny(field: np.ndarray, spacing: float, periodic: tuple[bool, bool]) -> float:
+    """Edge pixels of the Canny detector times the spacing (seed §3.1)."""
+    edges = feature.canny(_padded(field, periodic, PAD), sigma=CANNY_SIGMA,
+                          low_threshold=CANNY_LOW, high_threshold=CANNY_HIGH)
+    return float(edges[PAD:-PAD, PAD:-PAD].sum()) * spacing
+
+
+def contours(field: np.ndarray, spacing: float, periodic: tuple[bool, bool], level: float = 0.5):
+    """The level set as a list of (m, 2) arrays of physical (x, y) points.
+
+    A periodic axis gets its first row / column appended after the last, so the cells
+    across the seam are contoured exactly once; a segment may therefore end on the seam.
+    """
+    f = field
+    if periodic[1]:
+        f = np.concatenate([f, f[:1]], axis=0)
+    if periodic[0]:
+        f = np.concatenate([f, f[:, :1]], axis=1)
+    lines = measure.find_contours(f, level)
+    return [np.column_stack([(p[:, 1] + 0.5) * spacing, (p[:, 0] + 0.5) * spacing]) for p in lines]
+
+
+def omega_contour(field: np.ndarray, spacing: float, periodic: tuple[bool, bool], level: float = 0.5) -> float:
+    """Total length of the c = level contour (non-periodic axes: inside the hull of the nodes)."""
+    return float(sum(np.sum(np.hypot(*np.diff(p, axis=0).T)) for p in contours(field, spacing, periodic, level)))
+
+
+def epsilon(omega: np.ndarray, omega_ref: np.ndarray) -> np.ndarray:
+    """Seed eq. (27): (Omega - Omega_ref)^2 / Omega_ref^2; NaN where Omega_ref = 0 (undefined)."""
+    omega = np.asarray(omega, dtype=float)
+    ref = np.asarray(omega_ref, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(ref > 0, (omega - ref) ** 2 / np.where(ref > 0, ref, 1.0) ** 2, np.nan)
+
+
+def power_law(times, values, window: tuple[float, float], confidence: float = 0.95) -> dict:
+    """Least-squares slope of log Omega against log t for t in the window, with its interval.
+
+    Points with Omega <= 0 (no interface resolved yet) are left out. Fewer than three
+    points give no interval (reported as NaN) rather than a false one.
+    """
+    t = np.asarray(times, dtype=float)
+    v = np.asarray(values, dtype=float)
+    keep = (t >= window[0] * (1 - 1e-12)) & (t <= window[1] * (1 + 1e-12)) & (v > 0) & (t > 0)
+    n = int(keep.sum())
+    out = {"window": [float(window[0]), float(window[1])], "n_points": n, "confidence": confidence,
+           "exponent": math.nan, "ci_low": math.nan, "ci_high": math.nan, "stderr": math.nan}
+    if n < 2:
+        return out
+    fit = stats.linregress(np.log(t[keep]), np.log(v[keep]))
+    out["exponent"] = float(fit.slope)
+    if n >= 3:
+        half = stats.t.ppf(0.5 + confidence / 2, n - 2) * fit.stderr
+        out.update(stderr=float(fit.stderr), ci_low=float(fit.slope - half), ci_high=float(fit.slope + half))
+    return out
+
+
+def interface_shape(field: np.ndarray, spacing: float, periodic: tuple[bool, bool]) -> str:
+    """'layers', 'disc', 'uniform' or 'other': the equilibrium shapes of seed eqs. (29)-(30).
+
+    Layers: every c = 1/2 contour runs from one side of the domain to the opposite one.
+    Disc: exactly one contour, spanning no pair of opposite sides: closed, or an arc
+    against a side or in a corner (with free surfaces the interface meets the boundary
+    at 90 degrees, so a drop that reaches a side is a half or quarter disc).
+    Uniform: no contour.
+    """
+    lines = contours(field, spacing, periodic)
+    if not lines:
+        return "uniform"
+    ny, nx = field.shape
+    lo, hi_x, hi_y = 0.5 * spacing + 1e-6, (nx - 0.5) * spacing - 1e-6, (ny - 0.5) * spacing - 1e-6
+
+    def spans(p):
+        x, y = p[:, 0], p[:, 1]
+        return (x.min() <= lo and x.max() >= hi_x) or (y.min() <= lo and y.max() >= hi_y)
+
+    if all(spans(p) for p in lines):
+        return "layers"
+    if len(lines) == 1:
+        return "disc"
+    return "other"

@@ -1,0 +1,237 @@
+"""Time schemes shared by every method (DESIGN §2), written once on the Discretization contract.
+
+- ``explicit-euler`` (the seed's, fixed dt):
+      c^{n+1} = c^n + dt M Lmu mu(c^n),  mu = f0'(c) - kappa Lc c + g(c).
+- ``semi-implicit``: linearly stabilised, energy stable for S >= max f0''/2
+  (Shen & Yang 2010; DESIGN §2):
+      (c^{n+1} - c^n)/dt = M Lmu [f0'(c^n) + g(c^n) + S (c^{n+1} - c^n) - kappa Lc c^{n+1}],
+  i.e. (I - dt M S Lmu + dt M kappa Lmu Lc) c^{n+1} = c^n + dt M Lmu (f0'(c^n) + g(c^n) - S c^n),
+  one call of the method's resolvent per step. The step size is chosen by an error
+  estimate, step doubling: a step of dt against two of dt/2, whose max-norm difference
+  estimates the local error of the (first-order) step; the two half steps are kept.
+  The error is measured relative to the field's own variation, max|c - mean c|, so
+  that a small perturbation growing out of the linear instability (amplitude 5e-4
+  in the seed's runs) is followed as accurately as a separated field: an absolute
+  tolerance would let the stabilised scheme stride over the instability unseen.
+  A trial step that leaves (0, 1) for the log potential, or raises the energy when
+  ``energy_check`` is on, is rejected and retried with a quarter of the step; below
+  ``dt_min`` the run ends as diverged.
+
+Both end a run that leaves the admissible range, or goes non-finite, with status
+``diverged`` at the time it happened; outputs before that are kept, none after.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from tqdm import tqdm
+
+from .discretization import Discretization
+from .thermo import FreeEnergy, WallLaw
+
+SAFETY = 0.9
+GROW_MAX = 2.0
+SHRINK_MIN = 0.2
+LADDER = 4  # steps are rounded down to 2^(k/LADDER) so a method may cache solvers per dt
+
+
+@dataclass
+class Trajectory:
+    """What a run produced: fields on the sample grid and scalars at each output time."""
+
+    times: list = field(default_factory=list)
+    fields: list = field(default_factory=list)  # (ny, nx) sampled fields
+    energy: list = field(default_factory=list)
+    mass: list = field(default_factory=list)
+    c_min: list = field(default_factory=list)
+    c_max: list = field(default_factory=list)
+    status: str = "ok"
+    reason: str = ""
+    t_fail: float | None = None
+    steps: int = 0
+    rejected: int = 0
+    solves: int = 0
+    dt_history: list = field(default_factory=list)  # (t, dt) of each accepted step
+
+    def fail(self, t: float, reason: str) -> None:
+        self.status, self.t_fail, self.reason = "diverged", float(t), reason
+
+
+@dataclass(frozen=True)
+class Model:
+    """The pointwise parts of the model on a discretization: mu, energy, mass, admissibility."""
+
+    disc: Discretization
+    fe: FreeEnergy
+    wall: WallLaw | None
+
+    def wall_term(self, c):
+        if self.wall is None:
+            return 0.0
+        return self.disc.wall_measure * self.wall.dfw(c) / self.disc.weights
+
+    def mu(self, c):
+        return self.fe.df0(c) - self.fe.kappa * self.disc.lap_c(c) + self.wall_term(c)
+
+    def energy(self, c) -> float:
+        F = float(self.disc.weights @ self.fe.f0(c)) + self.fe.kappa * self.disc.gradient_energy(c)
+        if self.wall is not None:
+            F += float(self.disc.wall_measure @ self.wall.fw(c))
+        return F
+
+    def mass(self, c) -> float:
+        return float(self.disc.weights @ c)
+
+    def inadmissible(self, c) -> str | None:
+        """Why c cannot be continued from, or None. Comparisons are written so NaN fails them."""
+        lo, hi = float(np.min(c)), float(np.max(c))
+        if self.fe.singular:
+            if not (lo > 0.0 and hi < 1.0):
+                return f"c left (0, 1) (min {lo:.6g}, max {hi:.6g}); the log potential is singular there"
+        else:
+            span = 100 * (self.fe.c_beta - self.fe.c_alpha)
+            if not (lo > self.fe.c_alpha - span and hi < self.fe.c_beta + span):
+                return f"c blew up (min {lo:.6g}, max {hi:.6g})"
+        return None
+
+
+def output_times(t_end: float, outputs) -> list[float]:
+    """0, then a count of log-spaced times in [t_end/1000, t_end], or the given list."""
+    if isinstance(outputs, int):
+        ts = np.geomspace(t_end / 1000, t_end, outputs) if outputs > 1 else np.array([t_end])
+    else:
+        ts = np.asarray(outputs, dtype=float)
+    return [0.0] + sorted({float(t) for t in ts if t > 0})
+
+
+def _record(traj: Trajectory, model: Model, t: float, c) -> None:
+    traj.times.append(float(t))
+    traj.fields.append(model.disc.sample(c))
+    traj.energy.append(model.energy(c))
+    traj.mass.append(model.mass(c))
+    traj.c_min.append(float(np.min(c)))
+    traj.c_max.append(float(np.max(c)))
+
+
+def _progress(total: float, enabled: bool | None):
+    # disable=None: tqdm shows the bar only on a terminal
+    return tqdm(total=total, disable=None if enabled else True, unit="t", leave=False,
+                bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}]")
+
+
+def explicit_euler(model: Model, c, times, dt: float, progress: bool | None = None) -> Trajectory:
+    """The seed's scheme at fixed dt; the last step before an output time is shortened to land on it."""
+    disc, M = model.disc, model.fe.M
+    traj = Trajectory()
+    t = 0.0
+    _record(traj, model, t, c)
+    bar = _progress(times[-1], progress)
+    with np.errstate(all="ignore"):
+        for T in times[1:]:
+            while t < T:
+                h = min(dt, T - t)
+                if T - (t + h) < 1e-9 * dt:
+                    h = T - t
+                c = c + h * M * disc.lap_mu(model.mu(c))
+                t = T if h == T - t else t + h
+                traj.steps += 1
+                why = model.inadmissible(c)
+                if why:
+                    traj.fail(t, why)
+                    bar.close()
+                    return traj
+                if traj.steps % 1000 == 0:
+                    bar.update(t - bar.n)
+            _record(traj, model, t, c)
+    bar.close()
+    return traj
+
+
+def _relative_error(fine, coarse) -> float:
+    scale = float(np.max(np.abs(fine - np.mean(fine))))
+    return float(np.max(np.abs(fine - coarse))) / max(scale, 1e-12)
+
+
+def _ladder(dt: float) -> float:
+    return 2.0 ** (math.floor(math.log2(dt) * LADDER + 1e-9) / LADDER)
+
+
+def semi_implicit(model: Model, c, times, *, dt0: float, tolerance: float, S: float,
+                  dt_min: float = 1e-9, dt_max: float = math.inf, energy_check: bool = True,
+                  progress: bool | None = None) -> Trajectory:
+    """Linearly stabilised semi-implicit Euler with step-doubling error control."""
+    disc, fe = model.disc, model.fe
+    M, kappa = fe.M, fe.kappa
+    traj = Trajectory()
+    t = 0.0
+    _record(traj, model, t, c)
+    F = traj.energy[0]
+    dt = min(_ladder(dt0), dt_max)
+    bar = _progress(times[-1], progress)
+
+    def step(c_n, Le, h):
+        """One stabilised step of size h, given Le = Lmu (f0'(c_n) + g(c_n) - S c_n)."""
+        traj.solves += 1
+        return disc.solve(h * M * S, h * M * kappa, c_n + h * M * Le)
+
+    def explicit_part(c_n):
+        return disc.lap_mu(fe.df0(c_n) + model.wall_term(c_n) - S * c_n)
+
+    with np.errstate(all="ignore"):
+        for T in times[1:]:
+            while t < T:
+                landing = T - t <= dt * (1 + 1e-9)
+                h = T - t if landing else dt
+                Le = explicit_part(c)
+                full = step(c, Le, h)
+                half = step(c, Le, h / 2)
+                why = model.inadmissible(half)
+                two = step(half, explicit_part(half), h / 2) if why is None else half
+                why = why or model.inadmissible(two) or model.inadmissible(full)
+                err = _relative_error(two, full) if why is None else math.inf
+                F_new = model.energy(two) if why is None else math.inf
+                raised = energy_check and F_new > F + 1e-10 * max(abs(F), 1.0)
+                if why is None and err <= tolerance and not raised:
+                    c, t, F = two, (T if landing else t + h), F_new
+                    traj.steps += 1
+                    traj.dt_history.append((t, h))
+                    factor = SAFETY * math.sqrt(tolerance / err) if err > 0 else GROW_MAX
+                    if not landing or h >= dt:
+                        dt = min(_ladder(h * min(GROW_MAX, max(SHRINK_MIN, factor))), dt_max)
+                    bar.update(t - bar.n)
+                    continue
+                traj.rejected += 1
+                if why is not None or raised:
+                    new = h / 4
+                else:
+                    new = h * max(SHRINK_MIN, SAFETY * math.sqrt(tolerance / err))
+                if new < dt_min:
+                    reason = why or (f"energy rose at dt = {h:.3g}" if raised else
+                                     f"error {err:.3g} above tolerance at dt = {h:.3g}")
+                    traj.fail(t, f"step fell below time.dt_min = {dt_min:g}: {reason}")
+                    bar.close()
+                    return traj
+                dt = _ladder(new)
+            _record(traj, model, t, c)
+    bar.close()
+    return traj
+
+
+def integrate(disc: Discretization, fe: FreeEnergy, wall: WallLaw | None, c0, times,
+              scheme: dict, progress: bool | None = None) -> Trajectory:
+    """Run the scheme named in the scene's [time] table from nodal c0 through ``times``."""
+    model = Model(disc, fe, wall)
+    why = model.inadmissible(c0)
+    if why:
+        traj = Trajectory()
+        traj.fail(0.0, "initial field: " + why)
+        return traj
+    if scheme["scheme"] == "explicit-euler":
+        return explicit_euler(model, np.array(c0, dtype=float), times, scheme["dt"], progress)
+    S = fe.stabilization() if scheme["stabilization"] == "auto" else float(scheme["stabilization"])
+    return semi_implicit(model, np.array(c0, dtype=float), times, dt0=scheme["dt"],
+                         tolerance=scheme["tolerance"], S=S, dt_min=scheme["dt_min"],
+                         dt_max=scheme["dt_max"], energy_check=scheme["energy_check"], progress=progress)

@@ -97,7 +97,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("methods", help="the installed methods").set_defaults(func=cmd_methods)
 
     for ep in entry_points(group="sphch.commands"):
-        ep.load()(sub)
+        try:
+            register = ep.load()
+        except ImportError as exc:
+            print(f"sphch: warning: commands of {ep.value} unavailable: {exc}", file=sys.stderr)
+            continue
+        register(sub)
     return parser
 
 

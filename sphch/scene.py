@@ -95,7 +95,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                         "'periodic' | 'free' | 'wall', or a table {left, right, bottom, top}", None),
     },
     "wall": {
-        "contact_angle": Key(NUMBER, REQUIRED, "static contact angle in degrees, through the c = 1 phase "
+        "contact_angle": Key(NUMBER, None, "static contact angle in degrees, through the c = 1 phase "
                              "(required when a side is a wall)", _range(0, 180)),
         "law": Key(str, "cubic", "wall free energy: 'cubic' f_w = -sigma cos(alpha)(3c^2 - 2c^3) or "
                    "'paper' dmu_w = -(gamma/2) c^2 cos(alpha) (seed eq. 25)", _one_of("cubic", "paper")),
@@ -132,8 +132,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "time": {
         "t_end": Key(NUMBER, 100.0, "end time", _range(0, None, lo_open=True)),
-        "scheme": Key(str, "semi-implicit", "'semi-implicit' (energy-stable, adaptive dt) or "
-                      "'explicit-euler' (fixed dt, the seed's)", _one_of("semi-implicit", "explicit-euler")),
+        "scheme": Key(str, "semi-implicit", "'semi-implicit' (linearly stabilised BDF2, adaptive dt), "
+                      "'semi-implicit-euler' (stabilised Euler, adaptive dt, energy-stable for any dt) or "
+                      "'explicit-euler' (fixed dt, the seed's)",
+                      _one_of("semi-implicit", "semi-implicit-euler", "explicit-euler")),
         "dt": Key(NUMBER, None, "explicit: the fixed step (default 0.001); semi-implicit: the first "
                   "step (default 0.01)", _range(0, None, lo_open=True)),
         "tolerance": Key(NUMBER, 1e-3, "semi-implicit: local error per step by step doubling, "
@@ -142,7 +144,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "dt_min": Key(NUMBER, 1e-9, "semi-implicit: a step below this ends the run as diverged",
                       _range(0, None, lo_open=True)),
         "stabilization": Key((str, int, float), "auto", "semi-implicit: S of the linear stabilisation; "
-                             "'auto' = max f0'' over [binodal, 1 - binodal] / 2", None),
+                             "'auto' = max f0'' over the binodal range for BDF2, half of it for Euler", None),
         "energy_check": Key(bool, True, "semi-implicit: reject (and halve) a step that raises the energy", None),
         "outputs": Key((int, list), 30, "a count of log-spaced output times in [t_end/1000, t_end], "
                        "or a list of times", _outputs),
@@ -162,6 +164,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "fd": {
         "stencil": Key(str, "5-point", "finite-difference Laplacian stencil", _one_of("5-point")),
+        "pypde_backend": Key(str, "auto", "fd-pypde: py-pde backend, 'auto' (py-pde's choice: numba), "
+                             "'numba' or 'numpy' (no compilation; for short runs)",
+                             _one_of("auto", "numba", "numpy")),
+        "pypde_tolerance": Key(NUMBER, 1e-4, "fd-pypde: py-pde's adaptive Euler tolerance, the absolute "
+                               "max-norm local error per step (py-pde's own definition and default)",
+                               _range(0, 1, True, True)),
     },
     "fem": {
         "element": Key(str, "P1", "'P1' triangles or 'Q1' quadrilaterals", _one_of("P1", "Q1")),
@@ -291,23 +299,28 @@ def validate(raw: Any, source: str = "<dict>") -> Scene:
     unknown = set(raw) - set(SCHEMA)
     if unknown:
         raise SceneError(f"unknown section [{sorted(unknown)[0]}]; allowed sections: {', '.join(SCHEMA)}")
-    data: dict[str, dict] = {}
-    for section, keys in SCHEMA.items():
-        given = raw.get(section, {})
-        if not isinstance(given, dict):
-            raise SceneError(f"[{section}] must be a table, got {given!r}")
-        extra = set(given) - set(keys)
-        if extra:
-            k = sorted(extra)[0]
-            raise SceneError(f"unknown key '{section}.{k}'; allowed in [{section}]: {', '.join(keys)}")
-        data[section] = {}
-        for name, key in keys.items():
-            if name in given:
-                data[section][name] = _check_key(section, name, key, given[name])
-            elif key.default is not REQUIRED:
-                data[section][name] = copy.deepcopy(key.default)
+    data = {section: check_table(section, keys, raw.get(section, {})) for section, keys in SCHEMA.items()}
     _resolve(data, raw)
     return Scene(data, copy.deepcopy(raw), source)
+
+
+def check_table(section: str, keys: dict[str, Key], given: Any) -> dict:
+    """One table checked against its declared keys, defaults filled (also used by study specs)."""
+    if not isinstance(given, dict):
+        raise SceneError(f"[{section}] must be a table, got {given!r}")
+    extra = set(given) - set(keys)
+    if extra:
+        k = sorted(extra)[0]
+        raise SceneError(f"unknown key '{section}.{k}'; allowed in [{section}]: {', '.join(keys)}")
+    out = {}
+    for name, key in keys.items():
+        if name in given:
+            out[name] = _check_key(section, name, key, given[name])
+        elif key.default is REQUIRED:
+            raise SceneError(f"{section}.{name} is required: {key.doc}")
+        else:
+            out[name] = copy.deepcopy(key.default)
+    return out
 
 
 def _check_key(section: str, name: str, key: Key, value: Any) -> Any:

@@ -2,13 +2,16 @@
 
 - ``explicit-euler`` (the seed's, fixed dt):
       c^{n+1} = c^n + dt M Lmu mu(c^n),  mu = f0'(c) - kappa Lc c + g(c).
-- ``semi-implicit``: linearly stabilised, energy stable for S >= max f0''/2
-  (Shen & Yang 2010; DESIGN §2):
+- ``semi-implicit-euler``: linearly stabilised Euler, energy stable for any dt when
+  S >= max f0''/2 (Shen & Yang 2010; DESIGN §2):
       (c^{n+1} - c^n)/dt = M Lmu [f0'(c^n) + g(c^n) + S (c^{n+1} - c^n) - kappa Lc c^{n+1}],
   i.e. (I - dt M S Lmu + dt M kappa Lmu Lc) c^{n+1} = c^n + dt M Lmu (f0'(c^n) + g(c^n) - S c^n),
-  one call of the method's resolvent per step. The step size is chosen by an error
-  estimate, step doubling: a step of dt against two of dt/2, whose max-norm difference
-  estimates the local error of the (first-order) step; the two half steps are kept.
+  one call of the method's resolvent per step.
+- ``semi-implicit`` (default): the second-order counterpart, variable-step stabilised
+  BDF2 with S >= max f0'' (``BDF2Stepper``).
+  For both, the step size is chosen by an error estimate, step doubling: a step of dt
+  against two of dt/2, whose max-norm difference estimates the local error; the two
+  half steps are kept.
   The error is measured relative to the field's own variation, max|c - mean c|, so
   that a small perturbation growing out of the linear instability (amplitude 5e-4
   in the seed's runs) is followed as accurately as a separated field: an absolute
@@ -53,6 +56,7 @@ class Trajectory:
     t_fail: float | None = None
     steps: int = 0
     rejected: int = 0
+    rejections: dict = field(default_factory=dict)  # why trial steps were rejected: error/energy/inadmissible
     solves: int = 0
     dt_history: list = field(default_factory=list)  # (t, dt) of each accepted step
 
@@ -159,62 +163,170 @@ def _ladder(dt: float) -> float:
     return 2.0 ** (math.floor(math.log2(dt) * LADDER + 1e-9) / LADDER)
 
 
-def semi_implicit(model: Model, c, times, *, dt0: float, tolerance: float, S: float,
-                  dt_min: float = 1e-9, dt_max: float = math.inf, energy_check: bool = True,
-                  progress: bool | None = None) -> Trajectory:
-    """Linearly stabilised semi-implicit Euler with step-doubling error control."""
-    disc, fe = model.disc, model.fe
-    M, kappa = fe.M, fe.kappa
+class _Stabilised:
+    """The linear algebra both semi-implicit schemes share: one resolvent call per solve."""
+
+    order = 1
+
+    def __init__(self, model: Model, S: float, traj: Trajectory):
+        self.model, self.S, self.traj = model, S, traj
+        self.M, self.kappa = model.fe.M, model.fe.kappa
+
+    def explicit_part(self, c):
+        """Lmu (f0'(c) + g(c) - S c), the part of mu taken at a known (or extrapolated) state."""
+        return self.model.disc.lap_mu(self.model.fe.df0(c) + self.model.wall_term(c) - self.S * c)
+
+    def resolve(self, base, Le, h):
+        """x of (I - h M S Lmu + h M kappa Lmu Lc) x = base + h M Le."""
+        self.traj.solves += 1
+        M = self.M
+        return self.model.disc.solve(h * M * self.S, h * M * self.kappa, base + h * M * Le)
+
+    def euler_doubling(self, c, h):
+        """Stabilised Euler: a step of h against two of h/2 (their difference is the error estimate)."""
+        inadmissible = self.model.inadmissible
+        Le = self.explicit_part(c)
+        full = self.resolve(c, Le, h)
+        half = self.resolve(c, Le, h / 2)
+        why = inadmissible(half)
+        if why:
+            return None, math.inf, why
+        two = self.resolve(half, self.explicit_part(half), h / 2)
+        why = inadmissible(two) or inadmissible(full)
+        return (None, math.inf, why) if why else (two, _relative_error(two, full), None)
+
+    trial = euler_doubling
+
+    def accepted(self, t, c):
+        pass
+
+    def max_step(self) -> float:
+        return math.inf
+
+
+class EulerStepper(_Stabilised):
+    """First-order linearly stabilised Euler, error by step doubling (3 solves a step)."""
+
+
+class BDF2Stepper(_Stabilised):
+    """Variable-step linearly stabilised BDF2, error by step doubling (3 solves a step).
+
+    With w = h_n / h_{n-1}, alpha = (1 + 2w)/(1 + w) and the extrapolation
+    c* = (1 + w) c^n - w c^{n-1},
+
+        alpha c^{n+1} - (1 + w) c^n + w^2/(1 + w) c^{n-1}
+            = h M Lmu [f0'(c*) + g(c*) + S (c^{n+1} - c*) - kappa Lc c^{n+1}],
+
+    one resolvent call with step h/alpha. The error is estimated by doubling
+    (one step of h against two of h/2, Richardson: difference / (2^2 - 1)), not by
+    extrapolating past states: at large h M S k^2 the stabilised scheme lags the
+    dynamics smoothly, which an extrapolation of its own history cannot see but a
+    change of step size does. The first step is stabilised Euler (doubled); the step
+    ratio w stays <= 2 (< 1 + sqrt 2, the zero-stability bound of variable-step BDF2).
+    """
+
+    order = 2
+
+    def __init__(self, model, S, traj):
+        super().__init__(model, S, traj)
+        self.history: list[tuple[float, np.ndarray]] = []
+
+    def _bdf2(self, prev, cur, h):
+        (t1, c1), (t0, c0) = prev, cur
+        w = h / (t0 - t1)
+        alpha = (1 + 2 * w) / (1 + w)
+        star = (1 + w) * c0 - w * c1
+        why = self.model.inadmissible(star)
+        if why:
+            return None, "extrapolated state: " + why
+        base = ((1 + w) * c0 - (w * w / (1 + w)) * c1) / alpha
+        new = self.resolve(base, self.explicit_part(star), h / alpha)
+        return new, self.model.inadmissible(new)
+
+    def trial(self, c, h):
+        if len(self.history) < 2:
+            return self.euler_doubling(c, h)
+        prev, cur = self.history
+        full, why = self._bdf2(prev, cur, h)
+        if why:
+            return None, math.inf, why
+        half, why = self._bdf2(prev, cur, h / 2)
+        if why:
+            return None, math.inf, why
+        two, why = self._bdf2(cur, (cur[0] + h / 2, half), h / 2)
+        if why:
+            return None, math.inf, why
+        return two, _relative_error(two, full) / 3, None
+
+    def accepted(self, t, c):
+        self.history = (self.history + [(t, c)])[-2:]
+
+    def max_step(self) -> float:
+        if len(self.history) < 2:
+            return math.inf
+        return 2.0 * (self.history[1][0] - self.history[0][0])
+
+
+STEPPERS = {"semi-implicit": BDF2Stepper, "semi-implicit-euler": EulerStepper}
+
+
+def adaptive(model: Model, c, times, *, scheme: str, dt0: float, tolerance: float, S: float,
+             dt_min: float = 1e-9, dt_max: float = math.inf, energy_check: bool = True,
+             progress: bool | None = None) -> Trajectory:
+    """Drive a stepper through the output times with error-controlled steps.
+
+    A trial step is accepted when it stays admissible, its estimated relative error
+    is within ``tolerance`` and (with ``energy_check``) the energy does not rise.
+    The next step is h (tol/err)^(1/(p+1)), safety 0.9, within [0.2 h, 2 h], rounded
+    down onto the ladder 2^(k/4) so that methods which factorise can reuse their
+    factorisations. Output times are reached exactly, in at most two equal steps.
+    """
     traj = Trajectory()
+    stepper = STEPPERS[scheme](model, S, traj)
     t = 0.0
     _record(traj, model, t, c)
+    stepper.accepted(t, c)
     F = traj.energy[0]
     dt = min(_ladder(dt0), dt_max)
+    exponent = 1.0 / (stepper.order + 1)
     bar = _progress(times[-1], progress)
-
-    def step(c_n, Le, h):
-        """One stabilised step of size h, given Le = Lmu (f0'(c_n) + g(c_n) - S c_n)."""
-        traj.solves += 1
-        return disc.solve(h * M * S, h * M * kappa, c_n + h * M * Le)
-
-    def explicit_part(c_n):
-        return disc.lap_mu(fe.df0(c_n) + model.wall_term(c_n) - S * c_n)
 
     with np.errstate(all="ignore"):
         for T in times[1:]:
             while t < T:
-                landing = T - t <= dt * (1 + 1e-9)
-                h = T - t if landing else dt
-                Le = explicit_part(c)
-                full = step(c, Le, h)
-                half = step(c, Le, h / 2)
-                why = model.inadmissible(half)
-                two = step(half, explicit_part(half), h / 2) if why is None else half
-                why = why or model.inadmissible(two) or model.inadmissible(full)
-                err = _relative_error(two, full) if why is None else math.inf
-                F_new = model.energy(two) if why is None else math.inf
+                h_max = min(dt, stepper.max_step())
+                remaining = T - t
+                last = remaining <= h_max * (1 + 1e-9)
+                landing = remaining <= 2 * h_max * (1 + 1e-9)
+                h = remaining if last else (remaining / 2 if landing else h_max)
+                new, err, why = stepper.trial(c, h)
+                F_new = model.energy(new) if why is None else math.inf
                 raised = energy_check and F_new > F + 1e-10 * max(abs(F), 1.0)
                 if why is None and err <= tolerance and not raised:
-                    c, t, F = two, (T if landing else t + h), F_new
+                    t = T if last else t + h
+                    c, F = new, F_new
+                    stepper.accepted(t, c)
                     traj.steps += 1
                     traj.dt_history.append((t, h))
-                    factor = SAFETY * math.sqrt(tolerance / err) if err > 0 else GROW_MAX
-                    if not landing or h >= dt:
+                    factor = SAFETY * (tolerance / err) ** exponent if err > 0 else GROW_MAX
+                    if not landing:
                         dt = min(_ladder(h * min(GROW_MAX, max(SHRINK_MIN, factor))), dt_max)
                     bar.update(t - bar.n)
                     continue
                 traj.rejected += 1
+                kind = "inadmissible" if why else ("energy" if raised else "error")
+                traj.rejections[kind] = traj.rejections.get(kind, 0) + 1
                 if why is not None or raised:
-                    new = h / 4
+                    shrunk = h / 4
                 else:
-                    new = h * max(SHRINK_MIN, SAFETY * math.sqrt(tolerance / err))
-                if new < dt_min:
+                    shrunk = h * max(SHRINK_MIN, SAFETY * (tolerance / err) ** exponent)
+                if shrunk < dt_min:
                     reason = why or (f"energy rose at dt = {h:.3g}" if raised else
                                      f"error {err:.3g} above tolerance at dt = {h:.3g}")
                     traj.fail(t, f"step fell below time.dt_min = {dt_min:g}: {reason}")
                     bar.close()
                     return traj
-                dt = _ladder(new)
+                dt = _ladder(shrunk)
             _record(traj, model, t, c)
     bar.close()
     return traj
@@ -231,7 +343,8 @@ def integrate(disc: Discretization, fe: FreeEnergy, wall: WallLaw | None, c0, ti
         return traj
     if scheme["scheme"] == "explicit-euler":
         return explicit_euler(model, np.array(c0, dtype=float), times, scheme["dt"], progress)
-    S = fe.stabilization() if scheme["stabilization"] == "auto" else float(scheme["stabilization"])
-    return semi_implicit(model, np.array(c0, dtype=float), times, dt0=scheme["dt"],
-                         tolerance=scheme["tolerance"], S=S, dt_min=scheme["dt_min"],
-                         dt_max=scheme["dt_max"], energy_check=scheme["energy_check"], progress=progress)
+    order = STEPPERS[scheme["scheme"]].order
+    S = fe.stabilization(order) if scheme["stabilization"] == "auto" else float(scheme["stabilization"])
+    return adaptive(model, np.array(c0, dtype=float), times, scheme=scheme["scheme"], dt0=scheme["dt"],
+                    tolerance=scheme["tolerance"], S=S, dt_min=scheme["dt_min"], dt_max=scheme["dt_max"],
+                    energy_check=scheme["energy_check"], progress=progress)

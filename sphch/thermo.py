@@ -151,9 +151,11 @@ class FreeEnergy:
         a = lap_bound
         return 2.0 / (self.M * a * (self.kappa * a + max(self.d2f0_max, 0.0)))
 
-    def stabilization(self) -> float:
-        """Default S of the linearly stabilised scheme: max f0'' / 2 (the energy-stability bound)."""
-        return 0.5 * max(self.d2f0_max, 0.0)
+    def stabilization(self, order: int = 1) -> float:
+        """Default S of the linearly stabilised schemes: max f0''/2 for Euler (its energy-stability
+        bound), max f0'' for BDF2 (whose extrapolated explicit part needs the full Lipschitz bound;
+        with S = max f0''/2 it rejects steps by the thousand on the seed's run)."""
+        return (0.5 if order == 1 else 1.0) * max(self.d2f0_max, 0.0)
 
 
 @dataclass(frozen=True)
@@ -196,7 +198,7 @@ def summary(fe: FreeEnergy, c0: float | None) -> dict:
         "interface_tension": fe.interface_tension,
         "interface_width": fe.interface_width,
         "d2f0_max": fe.d2f0_max,
-        "stabilization_auto": fe.stabilization(),
+        "stabilization_auto": {"semi-implicit": fe.stabilization(2), "semi-implicit-euler": fe.stabilization(1)},
     }
     if c0 is not None:
         k = fe.fastest_wavenumber(c0)

@@ -10,7 +10,9 @@ differences are discretization differences. Kinds:
   the lattice points it is exactly the seed's per-particle noise.
 - ``expression``: a numpy expression in x, y, Lx, Ly, pi.
 - ``box``: ``inside`` on the closed rectangle [lower, upper], ``outside`` elsewhere
-  (the seed's Fig. 4 initial state); a discontinuous field, sampled pointwise.
+  (the seed's Fig. 4 initial state); a discontinuous field, sampled pointwise. With
+  ``edge = w > 0`` each edge inside the domain becomes a tanh profile of length w
+  (edges on the domain boundary stay sharp, so a box resting on a wall stays on it).
 """
 
 from __future__ import annotations
@@ -42,8 +44,15 @@ def evaluate(scene: Scene, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     if ini["kind"] == "expression":
         return np.array(compile_expression(ini["expr"])(x, y, Lx, Ly), dtype=float)
     (x0, y0), (x1, y1) = ini["lower"], ini["upper"]
-    inside = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
-    return np.where(inside, ini["inside"], ini["outside"])
+    w = ini["edge"]
+    if w == 0:
+        inside = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+        return np.where(inside, ini["inside"], ini["outside"])
+    share = np.ones(np.broadcast(x, y).shape)
+    for d, interior in ((x - x0, x0 > 0), (x1 - x, x1 < Lx), (y - y0, y0 > 0), (y1 - y, y1 < Ly)):
+        if interior:
+            share = share * 0.5 * (1 + np.tanh(d / w))
+    return ini["outside"] + (ini["inside"] - ini["outside"]) * share
 
 
 def on_grid(scene: Scene, spacing: float) -> np.ndarray:

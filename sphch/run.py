@@ -99,6 +99,8 @@ def simulate(scene: Scene, method_name: str, progress: bool | None = None,
         "wall_time_s": wall_time,
         "steps": traj.steps,
         "rejected_steps": traj.rejected,
+        "rejections": traj.rejections,
+        "stabilization": traj.stabilization,
         "solves": traj.solves,
         "dt_range": _dt_range(traj),
         "solver_stats": _jsonable(stats),
@@ -125,11 +127,11 @@ def _drift(mass: list) -> float:
 
 
 def _increases(energy: list) -> int:
-    """Number of output intervals over which the energy rose (beyond round-off)."""
+    """Number of output intervals over which the energy rose (beyond schemes.ENERGY_RTOL)."""
     e = np.asarray(energy, dtype=float)
     if len(e) < 2:
         return 0
-    return int(np.sum(np.diff(e) > 1e-10 * np.maximum(np.abs(e[:-1]), 1.0)))
+    return int(np.sum(np.diff(e) > schemes.ENERGY_RTOL * np.maximum(np.abs(e[:-1]), 1.0)))
 
 
 def _dt_range(traj) -> list:

@@ -14,6 +14,7 @@ import copy
 import hashlib
 import json
 import math
+import sys
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,7 @@ import numpy as np
 SIDES = ("left", "right", "bottom", "top")
 BOUNDARY_KINDS = ("periodic", "free", "wall")
 REQUIRED = object()
+MAX_NODES = 4096**2
 
 
 class SceneError(ValueError):
@@ -129,6 +131,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "lower": Key(list, None, "box: lower-left corner [x, y] (default: a centred square of a third "
                      "of the domain, resting on the bottom side)", _pair),
         "upper": Key(list, None, "box: upper-right corner [x, y]", _pair),
+        "edge": Key(NUMBER, 0.0, "box: length w of tanh edges, c ~ (1 + tanh(d/w))/2 at distance d "
+                    "from an edge; 0 is the seed's sharp box (which no scheme can run at spacing "
+                    "below ~L0/2: its jump drives c past 1)", _range(0, None)),
     },
     "time": {
         "t_end": Key(NUMBER, 100.0, "end time", _range(0, None, lo_open=True)),
@@ -144,7 +149,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "dt_min": Key(NUMBER, 1e-9, "semi-implicit: a step below this ends the run as diverged",
                       _range(0, None, lo_open=True)),
         "stabilization": Key((str, int, float), "auto", "semi-implicit: S of the linear stabilisation; "
-                             "'auto' = max f0'' over the binodal range for BDF2, half of it for Euler", None),
+                             "'auto' = max f0'' over the binodal range and the range of c reached, for BDF2; half of it for Euler", None),
         "energy_check": Key(bool, True, "semi-implicit: reject (and halve) a step that raises the energy", None),
         "outputs": Key((int, list), 30, "a count of log-spaced output times in [t_end/1000, t_end], "
                        "or a list of times", _outputs),
@@ -160,7 +165,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
                         _range(0, 0.5, hi_open=True)),
         "seed": Key(int, 0, "seed of the disorder", _range(0, 2**63 - 1)),
         "solver": Key(str, "auto", "semi-implicit linear solver: 'krylov' (GMRES, FFT-preconditioned), "
-                      "'lu' (sparse LU, small problems), 'auto'", _one_of("auto", "krylov", "lu")),
+                      "'lu' (sparse LU, refactorised per dt; small problems), 'auto' (= 'krylov')",
+                      _one_of("auto", "krylov", "lu")),
     },
     "fd": {
         "stencil": Key(str, "5-point", "finite-difference Laplacian stencil", _one_of("5-point")),
@@ -187,7 +193,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
 KIND_KEYS = {
     ("initial", "noise"): {"c0", "amplitude", "seed", "lattice"},
     ("initial", "expression"): {"expr"},
-    ("initial", "box"): {"inside", "outside", "lower", "upper"},
+    ("initial", "box"): {"inside", "outside", "lower", "upper", "edge"},
     ("free_energy", "regular_solution"): {"omega", "kT"},
     ("free_energy", "double_well"): {"rho", "c_alpha", "c_beta"},
 }
@@ -352,6 +358,7 @@ def _resolve(data: dict, raw: dict) -> None:
         if abs(n - round(n)) > 1e-9 * max(1.0, n) or round(n) < 4:
             _fail("domain.spacing", h, f"a spacing that divides the domain size ({axis}: {L}) into a "
                   f"whole number of at least 4 cells")
+    _at_most_max_nodes("domain.spacing", h, Lx, Ly)
     dom["size"] = [Lx, Ly]
     dom["spacing"] = h
     dom["boundary"] = _resolve_boundary(dom["boundary"])
@@ -389,6 +396,7 @@ def _resolve(data: dict, raw: dict) -> None:
         for L, axis in ((Lx, "x"), (Ly, "y")):
             if abs(L / ini["lattice"] - round(L / ini["lattice"])) > 1e-9 * max(1.0, L) or round(L / ini["lattice"]) < 2:
                 _fail("initial.lattice", ini["lattice"], f"a spacing that divides the domain size ({axis}: {L})")
+        _at_most_max_nodes("initial.lattice", ini["lattice"], Lx, Ly)
         lo, hi = ini["c0"] - ini["amplitude"], ini["c0"] + ini["amplitude"]
         if not (0 < lo and hi < 1):
             _fail("initial.amplitude", ini["amplitude"], f"c0 +- amplitude inside (0, 1) (c0 = {ini['c0']})")
@@ -402,6 +410,7 @@ def _resolve(data: dict, raw: dict) -> None:
         if not (ini["lower"][0] < ini["upper"][0] and ini["lower"][1] < ini["upper"][1]):
             _fail("initial.upper", ini["upper"], f"a corner above and right of initial.lower = {ini['lower']}")
         ini["inside"], ini["outside"] = float(ini["inside"]), float(ini["outside"])
+        ini["edge"] = float(ini["edge"])
 
     tm = data["time"]
     tm["t_end"] = float(tm["t_end"])
@@ -434,6 +443,15 @@ def _resolve(data: dict, raw: dict) -> None:
         if abs(L / s - round(L / s)) > 1e-9 * max(1.0, L / s) or round(L / s) < 4:
             _fail("output.sample_spacing", s, f"a spacing that divides the domain size ({axis}: {L}) "
                   f"into a whole number of at least 4 cells")
+    _at_most_max_nodes("output.sample_spacing", s, Lx, Ly)
+
+
+def _at_most_max_nodes(field: str, h: float, Lx: float, Ly: float) -> None:
+    """A grid of spacing h must fit in memory: at most MAX_NODES (4096^2) points."""
+    nodes = (Lx / h) * (Ly / h)
+    if nodes > MAX_NODES:
+        _fail(field, h, f"a spacing giving at most {MAX_NODES} = 4096^2 nodes on the domain {Lx} x {Ly} "
+              f"(this one gives {nodes:.3g})")
 
 
 def _only_kind_keys(section: str, kind: str, given: dict, data: dict) -> None:
@@ -485,6 +503,13 @@ def compile_expression(expr: str) -> Callable:
                              ast.ListComp, ast.GeneratorExp, ast.DictComp, ast.SetComp)):
             raise SceneError(f"initial.expr = {expr!r}: only arithmetic and the functions "
                              f"{', '.join(sorted(EXPR_NAMES))} are allowed")
+        if isinstance(node, ast.Constant):
+            v = node.value
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not abs(v) <= sys.float_info.max:
+                raise SceneError(f"initial.expr = {expr!r}: allowed literals are finite numbers, not "
+                                 f"{str(v)[:20]}")
+            # literals become floats, so 9**9**9 overflows at once instead of computing a huge integer
+            node.value = float(v)
     code = compile(tree, "<initial.expr>", "eval")
 
     def field(x, y, Lx, Ly):

@@ -16,9 +16,9 @@
   that a small perturbation growing out of the linear instability (amplitude 5e-4
   in the seed's runs) is followed as accurately as a separated field: an absolute
   tolerance would let the stabilised scheme stride over the instability unseen.
-  A trial step that leaves (0, 1) for the log potential, or raises the energy when
-  ``energy_check`` is on, is rejected and retried with a quarter of the step; below
-  ``dt_min`` the run ends as diverged.
+  A trial step that leaves (0, 1) for the log potential is rejected and retried with a
+  quarter of the step; one that raises the energy (``energy_check``, on by default) with
+  half; below ``dt_min`` the run ends as diverged.
 
 Both end a run that leaves the admissible range, or goes non-finite, with status
 ``diverged`` at the time it happened; outputs before that are kept, none after.
@@ -39,6 +39,9 @@ SAFETY = 0.9
 GROW_MAX = 2.0
 SHRINK_MIN = 0.2
 LADDER = 4  # steps are rounded down to 2^(k/LADDER) so a method may cache solvers per dt
+# An energy rise below this (relative) is not a rise: BDF2 is not monotone at the level of
+# its local error (~1e-10 relative at equilibrium on the seed's droplet), which is no instability.
+ENERGY_RTOL = 1e-8
 
 
 @dataclass
@@ -57,6 +60,7 @@ class Trajectory:
     steps: int = 0
     rejected: int = 0
     rejections: dict = field(default_factory=dict)  # why trial steps were rejected: error/energy/inadmissible
+    stabilization: float | None = None  # the final S of a semi-implicit run
     solves: int = 0
     dt_history: list = field(default_factory=list)  # (t, dt) of each accepted step
 
@@ -111,7 +115,7 @@ def output_times(t_end: float, outputs) -> list[float]:
     return [0.0] + sorted({float(t) for t in ts if t > 0})
 
 
-def _record(traj: Trajectory, model: Model, t: float, c) -> None:
+def record(traj: Trajectory, model: Model, t: float, c) -> None:
     traj.times.append(float(t))
     traj.fields.append(model.disc.sample(c))
     traj.energy.append(model.energy(c))
@@ -131,7 +135,7 @@ def explicit_euler(model: Model, c, times, dt: float, progress: bool | None = No
     disc, M = model.disc, model.fe.M
     traj = Trajectory()
     t = 0.0
-    _record(traj, model, t, c)
+    record(traj, model, t, c)
     bar = _progress(times[-1], progress)
     with np.errstate(all="ignore"):
         for T in times[1:]:
@@ -149,7 +153,7 @@ def explicit_euler(model: Model, c, times, dt: float, progress: bool | None = No
                     return traj
                 if traj.steps % 1000 == 0:
                     bar.update(t - bar.n)
-            _record(traj, model, t, c)
+            record(traj, model, t, c)
     bar.close()
     return traj
 
@@ -164,13 +168,28 @@ def _ladder(dt: float) -> float:
 
 
 class _Stabilised:
-    """The linear algebra both semi-implicit schemes share: one resolvent call per solve."""
+    """The linear algebra both semi-implicit schemes share: one resolvent call per solve.
+
+    ``S = None`` is 'auto': S follows max f0'' over the range of c reached so far
+    (``FreeEnergy.stabilization``), rounded up on the ladder 2^(k/4) and never lowered,
+    so that a wall law that pulls c past the binodal, where f0'' is larger than in the
+    bulk, keeps the scheme stable without tiny steps, and a method that factorises
+    sees few distinct S.
+    """
 
     order = 1
 
-    def __init__(self, model: Model, S: float, traj: Trajectory):
-        self.model, self.S, self.traj = model, S, traj
+    def __init__(self, model: Model, S: float | None, traj: Trajectory):
+        self.model, self.traj, self.auto = model, traj, S is None
+        self.S = 0.0 if S is None else S
         self.M, self.kappa = model.fe.M, model.fe.kappa
+
+    def follow(self, c) -> None:
+        if self.auto:
+            need = self.model.fe.stabilization(self.order, (float(np.min(c)), float(np.max(c))))
+            if need > self.S:
+                self.S = 2.0 ** (math.ceil(math.log2(need) * LADDER - 1e-9) / LADDER)
+        self.traj.stabilization = self.S
 
     def explicit_part(self, c):
         """Lmu (f0'(c) + g(c) - S c), the part of mu taken at a known (or extrapolated) state."""
@@ -198,7 +217,7 @@ class _Stabilised:
     trial = euler_doubling
 
     def accepted(self, t, c):
-        pass
+        self.follow(c)
 
     def max_step(self) -> float:
         return math.inf
@@ -259,6 +278,7 @@ class BDF2Stepper(_Stabilised):
         return two, _relative_error(two, full) / 3, None
 
     def accepted(self, t, c):
+        self.follow(c)
         self.history = (self.history + [(t, c)])[-2:]
 
     def max_step(self) -> float:
@@ -270,7 +290,7 @@ class BDF2Stepper(_Stabilised):
 STEPPERS = {"semi-implicit": BDF2Stepper, "semi-implicit-euler": EulerStepper}
 
 
-def adaptive(model: Model, c, times, *, scheme: str, dt0: float, tolerance: float, S: float,
+def adaptive(model: Model, c, times, *, scheme: str, dt0: float, tolerance: float, S: float | None,
              dt_min: float = 1e-9, dt_max: float = math.inf, energy_check: bool = True,
              progress: bool | None = None) -> Trajectory:
     """Drive a stepper through the output times with error-controlled steps.
@@ -284,7 +304,7 @@ def adaptive(model: Model, c, times, *, scheme: str, dt0: float, tolerance: floa
     traj = Trajectory()
     stepper = STEPPERS[scheme](model, S, traj)
     t = 0.0
-    _record(traj, model, t, c)
+    record(traj, model, t, c)
     stepper.accepted(t, c)
     F = traj.energy[0]
     dt = min(_ladder(dt0), dt_max)
@@ -301,7 +321,7 @@ def adaptive(model: Model, c, times, *, scheme: str, dt0: float, tolerance: floa
                 h = remaining if last else (remaining / 2 if landing else h_max)
                 new, err, why = stepper.trial(c, h)
                 F_new = model.energy(new) if why is None else math.inf
-                raised = energy_check and F_new > F + 1e-10 * max(abs(F), 1.0)
+                raised = energy_check and F_new > F + ENERGY_RTOL * max(abs(F), 1.0)
                 if why is None and err <= tolerance and not raised:
                     t = T if last else t + h
                     c, F = new, F_new
@@ -316,8 +336,12 @@ def adaptive(model: Model, c, times, *, scheme: str, dt0: float, tolerance: floa
                 traj.rejected += 1
                 kind = "inadmissible" if why else ("energy" if raised else "error")
                 traj.rejections[kind] = traj.rejections.get(kind, 0) + 1
-                if why is not None or raised:
+                if why is not None:
                     shrunk = h / 4
+                elif raised:
+                    # BDF2 is energy-stable only in a modified energy; at large steps it can raise
+                    # F while within tolerance. Halving restores descent at the least cost.
+                    shrunk = h / 2
                 else:
                     shrunk = h * max(SHRINK_MIN, SAFETY * (tolerance / err) ** exponent)
                 if shrunk < dt_min:
@@ -327,7 +351,7 @@ def adaptive(model: Model, c, times, *, scheme: str, dt0: float, tolerance: floa
                     bar.close()
                     return traj
                 dt = _ladder(shrunk)
-            _record(traj, model, t, c)
+            record(traj, model, t, c)
     bar.close()
     return traj
 
@@ -343,8 +367,7 @@ def integrate(disc: Discretization, fe: FreeEnergy, wall: WallLaw | None, c0, ti
         return traj
     if scheme["scheme"] == "explicit-euler":
         return explicit_euler(model, np.array(c0, dtype=float), times, scheme["dt"], progress)
-    order = STEPPERS[scheme["scheme"]].order
-    S = fe.stabilization(order) if scheme["stabilization"] == "auto" else float(scheme["stabilization"])
+    S = None if scheme["stabilization"] == "auto" else float(scheme["stabilization"])
     return adaptive(model, np.array(c0, dtype=float), times, scheme=scheme["scheme"], dt0=scheme["dt"],
                     tolerance=scheme["tolerance"], S=S, dt_min=scheme["dt_min"], dt_max=scheme["dt_max"],
                     energy_check=scheme["energy_check"], progress=progress)

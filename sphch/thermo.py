@@ -151,11 +151,16 @@ class FreeEnergy:
         a = lap_bound
         return 2.0 / (self.M * a * (self.kappa * a + max(self.d2f0_max, 0.0)))
 
-    def stabilization(self, order: int = 1) -> float:
-        """Default S of the linearly stabilised schemes: max f0''/2 for Euler (its energy-stability
-        bound), max f0'' for BDF2 (whose extrapolated explicit part needs the full Lipschitz bound;
-        with S = max f0''/2 it rejects steps by the thousand on the seed's run)."""
-        return (0.5 if order == 1 else 1.0) * max(self.d2f0_max, 0.0)
+    def stabilization(self, order: int = 1, c_range: tuple[float, float] | None = None) -> float:
+        """S of the linearly stabilised schemes: max f0'' / 2 for Euler (its energy-stability
+        bound), max f0'' for BDF2 (its extrapolated explicit part needs the full Lipschitz
+        bound; with half of it the seed's run rejects steps by the thousand). The maximum is
+        over the binodal range and, if given, the range of c reached; f0'' is convex for both
+        free energies, so its maximum over an interval is at an end."""
+        peak = self.d2f0_max
+        if c_range is not None:
+            peak = max(peak, float(self.d2f0(c_range[0])), float(self.d2f0(c_range[1])))
+        return (0.5 if order == 1 else 1.0) * max(peak, 0.0)
 
 
 @dataclass(frozen=True)

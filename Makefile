@@ -4,6 +4,12 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+# `make study` writes here; STUDY_FLAGS passes options to `sphch study-all`
+# (e.g. STUDY_FLAGS="--workers 4" or "--scheduler tcp://host:8786").
+REPORTS     ?= reports
+STUDY_FLAGS ?=
+# Sweeps parallelise by process; BLAS threads on 1e4-element vectors only add overhead.
+export OPENBLAS_NUM_THREADS ?= 1
 
 .PHONY: study test bench slow clean
 
@@ -14,9 +20,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# Computes only the runs the store under $(REPORTS)/store lacks, then rewrites the pages whose
+# inputs changed and $(REPORTS)/index.html; `sphch check $(REPORTS)` gates on the results.
 study: $(STAMP)
-	$(BIN)/sphch study-all --out reports
+	$(BIN)/sphch study-all --out $(REPORTS) $(STUDY_FLAGS)
 
+# Includes the reduced variant of every study with its gates (tests/test_studies_reduced.py).
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 

@@ -21,7 +21,7 @@ this surface form; the seed's volume form for its law (eq. 24: the first layer's
 W f_w / L0 with L0 = h) is the same except in corner cells (h there instead of 2h).
 
 Resolvent: every axis is periodic or cell-centred Neumann, so L is diagonalised by
-the real FFT (periodic axes) and the orthonormal DCT-II (the others) with
+the real FFT (periodic axes) and the DCT-II (the others; ``sphch.transforms``) with
 eigenvalues -(2 - 2 cos(theta_m)) / h^2 per axis, theta_m = 2 pi m / n (periodic) or
 pi m / n (Neumann). (I - a L + b L^2) x = r is therefore one forward transform, a
 division by 1 + a lam + b lam^2 (lam the eigenvalue of -L), one inverse: O(n log n),
@@ -34,12 +34,13 @@ from __future__ import annotations
 
 import numpy as np
 import pde
-from scipy import fft, sparse
+from scipy import sparse
 
 from sphch.discretization import Discretization, Method
 from sphch.grid import resample
 from sphch.scene import Scene
 from sphch.thermo import FreeEnergy, WallLaw
+from sphch.transforms import CellTransform, wavenumbers
 
 AXIS_SIDES = (("left", "right"), ("bottom", "top"))  # x-, x+ and y-, y+ in py-pde's naming
 
@@ -95,45 +96,11 @@ def laplacian(scene: Scene) -> sparse.csr_matrix:
             + sparse.kron(_second_difference(ny, h, py), sparse.identity(nx))).tocsr()
 
 
-def _eigenvalues(n: int, h: float, periodic: bool, half: bool) -> np.ndarray:
-    """Eigenvalues of minus the 1D stencil in the transform's ordering."""
-    m = np.arange(n // 2 + 1 if half else n)
-    theta = (2 if periodic else 1) * np.pi * m / n
-    return (2 - 2 * np.cos(theta)) / (h * h)
-
-
 def symbol(scene: Scene) -> np.ndarray:
-    """lam = eigenvalue of -L in the layout of ``_Transform`` (real FFT halves the last periodic axis)."""
-    ny, nx = scene.shape()
+    """lam = eigenvalue of -L in the layout of ``sphch.transforms``: sum over axes of (2 - 2 cos k h)/h^2."""
     h = scene.spacing
-    px, py = scene.periodic
-    lx = _eigenvalues(nx, h, px, half=px)
-    ly = _eigenvalues(ny, h, py, half=py and not px)
-    return ly[:, None] + lx[None, :]
-
-
-class _Transform:
-    """The orthogonal transform that diagonalises L: DCT-II on Neumann axes, real FFT on periodic ones."""
-
-    def __init__(self, shape, periodic):
-        px, py = periodic
-        self.shape = shape
-        self.cos_axes = tuple(a for a, p in ((0, py), (1, px)) if not p)
-        self.fft_axes = tuple(a for a, p in ((0, py), (1, px)) if p)
-
-    def forward(self, v):
-        if self.cos_axes:
-            v = fft.dctn(v, type=2, axes=self.cos_axes, norm="ortho")
-        if self.fft_axes:
-            v = fft.rfftn(v, axes=self.fft_axes)
-        return v
-
-    def backward(self, V):
-        if self.fft_axes:
-            V = fft.irfftn(V, s=[self.shape[a] for a in self.fft_axes], axes=self.fft_axes)
-        if self.cos_axes:
-            V = fft.idctn(V, type=2, axes=self.cos_axes, norm="ortho")
-        return V
+    kx, ky = wavenumbers(scene.shape(), scene.size, scene.periodic)
+    return ((2 - 2 * np.cos(ky * h)) / (h * h))[:, None] + ((2 - 2 * np.cos(kx * h)) / (h * h))[None, :]
 
 
 def wall_measure(scene: Scene) -> np.ndarray:
@@ -163,17 +130,14 @@ def discretize(scene: Scene) -> Discretization:
     px, py = scene.periodic
     L = laplacian(scene)
     lam = symbol(scene)
-    tr = _Transform((ny, nx), scene.periodic)
+    tr = CellTransform((ny, nx), scene.periodic)
     stats = {"resolvent": "fft/dct diagonalisation", "laplacian_nnz": int(L.nnz)}
 
     def lap(v):
         return L @ v
 
     def solve(a, b, r):
-        x = tr.backward(tr.forward(r.reshape(ny, nx)) / (1.0 + a * lam + b * lam * lam)).ravel()
-        # the system keeps the mean exactly (1.L = 0); the transforms' normalisation rounds it
-        # by ~1e-16 the same way at every solve, which adds up to a steady mass drift
-        return x + (r.sum() - x.sum()) / x.size
+        return tr.apply(r, 1.0 / (1.0 + a * lam + b * lam * lam))
 
     def gradient_energy(c):
         """1/2 sum over cell faces of (c_i - c_j)^2 (= h^2 |grad c|^2 / 2 per face): -1/2 c.W L c."""

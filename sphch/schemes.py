@@ -258,7 +258,8 @@ class BDF2Stepper(_Stabilised):
         why = self.model.inadmissible(star)
         if why:
             return None, "extrapolated state: " + why
-        base = ((1 + w) * c0 - (w * w / (1 + w)) * c1) / alpha
+        # = ((1 + w) c0 - w^2/(1 + w) c1) / alpha, written as c0 plus a zero-mass increment
+        base = c0 + (w * w / ((1 + w) * alpha)) * (c0 - c1)
         new = self.resolve(base, self.explicit_part(star), h / alpha)
         return new, self.model.inadmissible(new)
 

@@ -1,0 +1,163 @@
+"""SPH engine (issue 3): the seed's periodic run, assembly cost, step cost, solver iterations.
+
+- ``paper_periodic.toml`` to t = 30000 (target: under 60 s on 2 cores), its Omega
+  exponent, mass drift, the check against a 4x tighter tolerance, and the speed per
+  unit simulated time against the seed's explicit dt = 0.001 on the same particles
+  (``common.explicit_ratio``: the explicit run timed on a short horizon, side by side).
+- Assembly (neighbour search, Shepard volumes, Brookshaw matrix) for 256^2 and 1024^2
+  particles: wall time and peak memory, each in a fresh subprocess (peak RSS above
+  the interpreter's baseline); 1024^2 must fit in 8 GiB.
+- Time per semi-implicit step of the shared scheme against particle count (64^2 to
+  1024^2), regular and at +-5 % disorder, with GMRES iterations per solve.
+- GMRES iterations per solve against disorder on 100^2 particles, for the scheme's
+  (a, b) at small and large dt; the lattice-preconditioned GMRES solve against the
+  sparse LU (factorisation once per dt, then a solve).
+- One application of the engine's Laplacian (``lap_mu``) against a plain scipy CSR
+  product with the same matrix, and the biharmonic as L (L v) against the formed L^2.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from bench.common import explicit_ratio, paper, run_rows, timed, tolerance_check
+from sphch import initial, kernels, operators, particles, schemes, sph
+from sphch.thermo import FreeEnergy
+from sphch.resolvent import KrylovResolvent, LUResolvent
+
+G = "sph"
+S_AUTO, KAPPA = 10.44, 2.0  # stabilisation of the seed's free energy, and kappa
+STEP_SIZES = (64, 128, 256, 512, 1024)
+ASSEMBLY_SIZES = (256, 1024)
+
+_ASSEMBLE = """
+import json, resource, sys, time
+from sphch import kernels, operators, particles
+n = int(sys.argv[1])
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+t = time.perf_counter()
+p = particles.lattice((n, n), 1.0, (True, True), 0.05, 0)
+asm = operators.assemble_particles(p, kernels.Kernel("quintic", 3.1))
+wall = time.perf_counter() - t
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"wall": wall, "peak_mb": peak / 1024, "above_mb": (peak - base) / 1024,
+                  "nnz": int(asm.laplacian.nnz)}))
+"""
+
+
+def _cpu(f, reps: int, rounds: int = 3) -> float:
+    """CPU seconds per call of f, the best of a few rounds: the machine is shared, wall time is not ours."""
+    f()
+    best = float("inf")
+    for _ in range(rounds):
+        t = time.process_time()
+        for _ in range(reps):
+            f()
+        best = min(best, (time.process_time() - t) / reps)
+    return best
+
+
+def _paper_periodic() -> list[dict]:
+    sc = paper("paper_periodic")
+    summary, wall = timed(sc, "sph")
+    rows = run_rows(G, summary, wall, "paper_periodic t=30000")
+    rows.append({"group": G, "name": "paper_periodic t=30000: under the 60 s target", "value": float(wall < 60),
+                 "unit": "bool", "note": f"{wall:.1f} s on this machine"})
+    rows += explicit_ratio(sc, "sph", 5.0, summary)
+    rows += tolerance_check(sc, "sph", summary)
+    return rows
+
+
+def _assembly() -> list[dict]:
+    rows = []
+    for n in ASSEMBLY_SIZES:
+        out = subprocess.run([sys.executable, "-c", _ASSEMBLE, str(n)], capture_output=True, text=True,
+                             timeout=1800, check=True)
+        m = json.loads(out.stdout.strip().splitlines()[-1])
+        note = f"+-5 % disorder, periodic, support 3.1 L0, {m['nnz']} non-zeros"
+        rows.append({"group": G, "name": f"assembly {n}^2 particles: wall time", "value": m["wall"], "unit": "s",
+                     "note": note})
+        rows.append({"group": G, "name": f"assembly {n}^2 particles: peak memory", "value": m["peak_mb"],
+                     "unit": "MB", "note": f"{m['above_mb']:.0f} MB above the interpreter; limit 8192 MB"})
+    return rows
+
+
+def _step_cost() -> list[dict]:
+    rows = []
+    for d in (0.0, 0.05):
+        for n in STEP_SIZES:
+            sc = paper("paper_periodic", **{"domain.size": [n, n], "sph.disorder": d, "time.t_end": 2.0,
+                                            "time.dt": 0.25, "time.dt_max": 0.25, "time.outputs": [2.0]})
+            t = time.process_time()
+            disc = sph.discretize(sc)
+            setup = time.process_time() - t
+            fe = FreeEnergy.from_scene(sc)
+            c0 = initial.evaluate(sc, disc.points[:, 0], disc.points[:, 1])
+            t = time.process_time()
+            traj = schemes.integrate(disc, fe, None, c0, schemes.output_times(2.0, [2.0]), sc["time"])
+            cpu = time.process_time() - t
+            st = disc.stats
+            attempts = traj.steps + traj.rejected
+            its = st["iterations"] / max(st["solves"], 1)
+            rows.append({"group": G, "name": f"semi-implicit step, {n}^2 particles, disorder {d:g}",
+                         "value": cpu / attempts * 1e3, "unit": "ms CPU",
+                         "note": f"{attempts} steps tried, {st['solves']} solves, {its:.1f} GMRES iterations "
+                                 f"per solve (max {st['iterations_max']}); set-up {setup:.2f} s CPU "
+                                 f"(assembly, FFTW plans{', lap_bound by ARPACK' if d else ''})"})
+    return rows
+
+
+def _solvers() -> list[dict]:
+    rows = []
+    k = kernels.Kernel("quintic", 3.1)
+    r = 0.4 + 0.01 * np.random.default_rng(0).standard_normal(100 * 100)
+    for d in (0.0, 0.05, 0.1, 0.25):
+        p = particles.lattice((100, 100), 1.0, (True, True), d, 1)
+        asm = operators.assemble_particles(p, k)
+        kr = KrylovResolvent(asm.laplacian, asm.volume, k, p)
+        for dt in (0.01, 1.0, 100.0):
+            before = kr.stats["iterations"]
+            t = _cpu(lambda: kr(dt * S_AUTO, dt * KAPPA, r), 3)
+            its = (kr.stats["iterations"] - before) / 10
+            rows.append({"group": G, "name": f"GMRES solve 100^2, disorder {d:g}, dt = {dt:g}", "value": t * 1e3,
+                         "unit": "ms CPU", "note": f"{its:.0f} iterations to 1e-10"})
+        if d in (0.0, 0.05):
+            lu = LUResolvent(asm.laplacian, asm.volume)
+            t0 = time.process_time()
+            lu.factor(S_AUTO, KAPPA)
+            rows.append({"group": G, "name": f"sparse LU factorisation 100^2, disorder {d:g}",
+                         "value": time.process_time() - t0, "unit": "s CPU", "note": "needed again at every new dt"})
+            rows.append({"group": G, "name": f"sparse LU solve 100^2, disorder {d:g}",
+                         "value": _cpu(lambda: lu(S_AUTO, KAPPA, r), 5) * 1e3, "unit": "ms CPU", "note": "dt = 1"})
+    return rows
+
+
+def _operator_application() -> list[dict]:
+    sc = paper("paper_periodic", **{"domain.size": [256, 256], "sph.disorder": 0.05})
+    disc = sph.discretize(sc)
+    L, B = operators.matrices(sc)
+    v = np.random.default_rng(0).standard_normal(disc.n)
+    t_lap = _cpu(lambda: disc.lap_mu(v), 50)
+    t_csr = _cpu(lambda: L @ v, 50)
+    t_nested = _cpu(lambda: L @ (L @ v), 50)
+    t_formed = _cpu(lambda: B @ v, 50)
+    note = f"256^2 particles, {L.nnz} non-zeros in L, {B.nnz} in L^2"
+    return [
+        {"group": G, "name": "Laplacian: engine lap_mu (CSR product + mass projection)", "value": t_lap * 1e3,
+         "unit": "ms CPU", "note": note},
+        {"group": G, "name": "Laplacian: plain scipy CSR product L @ v", "value": t_csr * 1e3, "unit": "ms CPU",
+         "note": f"ratio engine / plain {t_lap / t_csr:.2f}"},
+        {"group": G, "name": "biharmonic as L (L v)", "value": t_nested * 1e3, "unit": "ms CPU", "note": note},
+        {"group": G, "name": "biharmonic as formed L^2 @ v", "value": t_formed * 1e3, "unit": "ms CPU",
+         "note": f"ratio nested / formed {t_nested / t_formed:.2f}"},
+    ]
+
+
+def run() -> list[dict]:
+    return _paper_periodic() + _assembly() + _step_cost() + _solvers() + _operator_application()
+

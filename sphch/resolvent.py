@@ -1,0 +1,171 @@
+"""The semi-implicit resolvent of the SPH engine: x with (I - a L + b L^2) x = r (DESIGN §2).
+
+``krylov`` (the default): GMRES (scipy) preconditioned by the same operator on the
+undisturbed lattice. On the cell-centred lattice of spacing L0 the Brookshaw
+operator is translation invariant, so e^{i k.x} is an eigenvector of -L with the
+lattice symbol
+
+    lambda(k) = -sum_o L0^2 2 F(|o|) (1 - cos k.o)  >= 0,
+
+o running over the lattice offsets inside the kernel support. Periodic axes are
+diagonalised by the FFT (k = 2 pi m / L); on free and wall axes the mirrored lattice
+operator is diagonalised exactly by the cosine basis cos(pi m x / L) (DCT-II forward,
+FFTW REDFT10, and DCT-III back, REDFT01), because the even extension the mirrors
+impose is that cosine itself. The preconditioner is then the diagonal
+1 + a lambda + b lambda^2: a new dt costs one division, nothing is refactorised.
+On the undisturbed lattice it is the exact inverse (checked once at set-up), and
+a solve is one forward and one backward transform, no iteration; with disorder
+GMRES starts from the preconditioned right-hand side. The exact solution
+has sum_i V_i x_i = sum_i V_i r_i (L has zero V-weighted column sums), and the
+Krylov solution is corrected by the constant that restores it, so that the
+solver's residual does not leak mass.
+
+``lu``: scipy's sparse LU of the assembled matrix, cached per (a, b): the
+reference in tests and a choice for small problems.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse import linalg as spla
+
+from .kernels import Kernel
+from .transforms import CellTransform, wavenumbers
+
+RTOL = 1e-10
+RESTART = 60
+MAX_CYCLES = 20
+LU_CACHE = 6        # factorisations kept (the scheme alternates a few step sizes)
+SYMBOL_CACHE = 16   # preconditioner diagonals kept, one per (a, b)
+EXACT = 1e-12  # relative difference below which L is taken to be the lattice operator
+
+
+def lattice_offsets(kernel: Kernel, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """(offsets (m, 2) in units of L0, weights L0^2 2 F(r)) of the lattice points inside the support, origin excluded."""
+    R = int(math.ceil(kernel.support / spacing))
+    J, I = np.mgrid[-R:R + 1, -R:R + 1]
+    o = np.column_stack([I.ravel(), J.ravel()])
+    r = np.hypot(o[:, 0], o[:, 1]) * spacing
+    keep = (r > 0) & (r < kernel.support)
+    return o[keep], spacing**2 * 2.0 * kernel.f(r[keep])
+
+
+def lattice_symbol(kernel: Kernel, spacing: float, kx: np.ndarray, ky: np.ndarray) -> np.ndarray:
+    """lambda(k) on the grid kx (last axis) x ky (first axis): the eigenvalues of -L on the lattice."""
+    offsets, w = lattice_offsets(kernel, spacing)
+    lam = np.zeros((len(ky), len(kx)))
+    for (ox, oy), wo in zip(offsets * spacing, w):
+        lam -= wo * (1.0 - np.cos(ky[:, None] * oy + kx[None, :] * ox))
+    return lam
+
+
+class KrylovResolvent:
+    """GMRES on (I - a L + b L^2), preconditioned by the lattice operator's exact inverse (see module doc)."""
+
+    def __init__(self, L, volume, kernel: Kernel, particles, rtol: float = RTOL, max_cycles: int = MAX_CYCLES,
+                 threads: int = 1):
+        self.L = L
+        self.V = volume
+        self.rtol = rtol
+        self.max_cycles = max_cycles
+        shape = particles.shape
+        self.transform = CellTransform(shape, particles.periodic, threads)
+        kx, ky = wavenumbers(shape, particles.size, particles.periodic)
+        self.lam = lattice_symbol(kernel, particles.spacing, kx, ky)
+        self._diag: OrderedDict = OrderedDict()
+        n = particles.n
+        self._shape = (n, n)
+        self.exact = self._is_lattice_operator()
+        self.stats = {"solver": "krylov", "solves": 0, "iterations": 0, "iterations_max": 0,
+                      "preconditioner_exact": self.exact}
+
+    def _is_lattice_operator(self) -> bool:
+        """True if L is the lattice operator (undisturbed particles): then the preconditioner is the inverse.
+
+        Checked once on a random vector; L and the symbol are both fixed, so it then
+        holds for every (a, b) and no solve needs a residual.
+        """
+        v = np.random.default_rng(0).standard_normal(self._shape[0])
+        Lv = self.L @ v
+        return bool(np.linalg.norm(Lv - self.transform.apply(v, -self.lam)) <= EXACT * np.linalg.norm(Lv))
+
+    def _inverse_symbol(self, a, b):
+        key = (a, b)
+        d = self._diag.get(key)
+        if d is None:
+            d = 1.0 / (1.0 + a * self.lam + b * self.lam**2)
+            self._diag[key] = d
+            if len(self._diag) > SYMBOL_CACHE:
+                self._diag.popitem(last=False)
+        return d
+
+    def precondition(self, a, b, r):
+        return self.transform.apply(r, self._inverse_symbol(a, b))
+
+    def apply(self, a, b, x):
+        Lx = self.L @ x
+        return x - a * Lx + b * (self.L @ Lx)
+
+    def __call__(self, a: float, b: float, r: np.ndarray) -> np.ndarray:
+        self.stats["solves"] += 1
+        x = self.precondition(a, b, r)
+        if not self.exact:
+            x, its = self._gmres(a, b, r, x)
+            self.stats["iterations"] += its
+            self.stats["iterations_max"] = max(self.stats["iterations_max"], its)
+        x += np.sum(self.V * (r - x)) / self.V.sum()
+        return x
+
+    def _gmres(self, a, b, r, x0):
+        A = spla.LinearOperator(self._shape, matvec=lambda v: self.apply(a, b, v), dtype=float)
+        M = spla.LinearOperator(self._shape, matvec=lambda v: self.precondition(a, b, v), dtype=float)
+        count = [0]
+
+        def inner(_):
+            count[0] += 1
+
+        x, info = spla.gmres(A, r, x0=x0, rtol=self.rtol, atol=0.0, restart=RESTART, maxiter=self.max_cycles,
+                             M=M, callback=inner, callback_type="pr_norm")
+        if info != 0:
+            res = float(np.linalg.norm(r - self.apply(a, b, x)))
+            raise RuntimeError(
+                f"sph: GMRES did not reach the relative residual {self.rtol:g} in {count[0]} iterations "
+                f"(a = dt M S = {a:.4g}, b = dt M kappa = {b:.4g}; reached {res / np.linalg.norm(r):.3g}); "
+                f"the particle disorder may be too large for the lattice preconditioner: use sph.solver = 'lu'")
+        return x, count[0]
+
+
+class LUResolvent:
+    """Sparse LU of (I - a L + b L^2), factorised once per (a, b) and kept for the last few pairs."""
+
+    def __init__(self, L, volume):
+        self.L = sparse.csc_array(L)
+        self.V = volume
+        self._LL = None
+        self._lu: OrderedDict = OrderedDict()
+        self.stats = {"solver": "lu", "solves": 0, "factorisations": 0}
+
+    def factor(self, a, b):
+        key = (a, b)
+        lu = self._lu.get(key)
+        if lu is None:
+            if self._LL is None:
+                self._LL = (self.L @ self.L).tocsc()
+            n = self.L.shape[0]
+            A = (sparse.identity(n, format="csc") - a * self.L + b * self._LL).tocsc()
+            lu = spla.splu(A)
+            self.stats["factorisations"] += 1
+            self._lu[key] = lu
+            if len(self._lu) > LU_CACHE:
+                self._lu.popitem(last=False)
+        else:
+            self._lu.move_to_end(key)
+        return lu
+
+    def __call__(self, a: float, b: float, r: np.ndarray) -> np.ndarray:
+        self.stats["solves"] += 1
+        return self.factor(a, b).solve(r)

@@ -1,0 +1,121 @@
+"""The SPH method of the seed paper as a ``Discretization`` (DESIGN §2; entry point ``sph``).
+
+Particles on the cell-centred lattice with seeded disorder and Shepard volumes
+(``particles``, seed eq. 9), neighbours once by cKDTree (``neighbours``), the
+Brookshaw Laplacian as one sparse matrix L (``operators``, seed eq. 10; the fourth
+derivative as L L, eqs. 11-13), mirror particles at free and wall sides and the
+wall term in the first particle layer (``boundaries``, eq. 24), and the
+semi-implicit resolvent by lattice-preconditioned GMRES or sparse LU
+(``resolvent``). The scheme's Lmu and Lc are both L.
+
+Fields reach the sample grid by Shepard interpolation with a quintic of support
+(1 + 2d) L0 (d = ``sph.disorder``): on the undisturbed lattice only the coincident
+particle lies inside it (W(L0) = 0), so sampling is the identity there; with
+disorder, the support still holds at least the particle of each lattice cell
+(displaced by at most sqrt(2) d L0) and smooths over about one spacing, well
+inside the interface width. Smoothing with the simulation kernel instead (support
+3.1 L0) moves Omega of the seed's periodic run at t = 600 by -0.3 % (contour) and
++0.9 % (Canny) even on the lattice, where this sampling is exact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import linalg as spla
+
+from . import boundaries, kernels
+from .discretization import Discretization, Method
+from .grid import sample_axes
+from .operators import Assembly, assemble, shepard_matrix
+from .resolvent import KrylovResolvent, LUResolvent, lattice_symbol
+from .transforms import wavenumbers
+
+BOUND_MARGIN = 1.01  # on the ARPACK estimate of the largest eigenvalue of -L with disorder
+
+
+def supports(scene) -> str | None:
+    return boundaries.check(scene)
+
+
+def _lattice_bound(scene) -> float:
+    shape = scene.shape()
+    kx, ky = wavenumbers(shape, scene.size, scene.periodic)
+    return float(lattice_symbol(kernels.from_scene(scene), scene.spacing, kx, ky).max())
+
+
+def _computed_bound(asm: Assembly) -> float:
+    """Largest eigenvalue of -L (similar to the symmetric -V^1/2 L V^-1/2), by ARPACK, with a margin."""
+    s = np.sqrt(asm.volume)
+    S = spla.LinearOperator(asm.laplacian.shape, dtype=float,
+                            matvec=lambda v: -s * (asm.laplacian @ (v / s)))
+    lam = spla.eigsh(S, k=1, which="LA", tol=1e-6, return_eigenvectors=False)[0]
+    return float(lam) * BOUND_MARGIN
+
+
+def lap_bound(scene) -> float:
+    """Spectral radius of -L: the lattice symbol's maximum, or computed when the particles are disordered."""
+    if scene["sph"]["disorder"] == 0:
+        return _lattice_bound(scene)
+    return _computed_bound(assemble(scene))
+
+
+def make_resolvent(asm: Assembly, solver: str):
+    if solver == "lu":
+        return LUResolvent(asm.laplacian, asm.volume)
+    return KrylovResolvent(asm.laplacian, asm.volume, asm.kernel, asm.particles)
+
+
+def discretize(scene) -> Discretization:
+    if (why := supports(scene)) is not None:
+        raise ValueError(why)
+    asm = assemble(scene)
+    L, V = asm.laplacian, asm.volume
+    V_sum = float(V.sum())
+    p = asm.particles
+    d = scene["sph"]["disorder"]
+    solve = make_resolvent(asm, scene["sph"]["solver"])
+    sx, sy = sample_axes(scene)
+    X, Y = np.meshgrid(sx, sy)
+    S = shepard_matrix(asm, np.column_stack([X.ravel(), Y.ravel()]), (1.0 + 2.0 * d) * p.spacing)
+
+    def lap(v):
+        # sum_i V_i (L v)_i = 0 holds exactly only in exact arithmetic: the rounding of
+        # L's entries, multiplied by a field that changes slowly (the stabilised scheme's
+        # explicit part has mean S c0 ~ 4), drifted the seed's periodic run by 3e-10 by
+        # t = 30000; removing the V-weighted mean of L v (zero in exact arithmetic;
+        # pairwise np.sum, which rounds less than a BLAS dot) leaves 2e-12
+        y = L @ v
+        y -= np.sum(V * y) / V_sum
+        return y
+
+    def gradient_energy(c):
+        return -0.5 * float((V * c) @ (L @ c))
+
+    def sample(c):
+        return (S @ c).reshape(X.shape)
+
+    bound = _lattice_bound(scene) if d == 0 else _computed_bound(asm)
+    solve.stats.update(particles=p.n, nnz=int(L.nnz))
+    return Discretization(
+        method="sph",
+        points=p.x,
+        weights=V,
+        wall_measure=boundaries.wall_measure(p, V, scene.boundary),
+        lap_mu=lap,
+        lap_c=lap,
+        solve=solve,
+        gradient_energy=gradient_energy,
+        sample=sample,
+        lap_bound=bound,
+        stats=solve.stats,
+    )
+
+
+METHOD = Method(
+    name="sph",
+    supports=supports,
+    lap_bound=lap_bound,
+    discretize=discretize,
+    description="SPH (seed paper): Brookshaw Laplacian, nested biharmonic, mirror particles, "
+                "lattice-preconditioned GMRES",
+)

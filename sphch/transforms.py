@@ -1,0 +1,96 @@
+"""Planned FFTW transforms (pyfftw) that diagonalise Laplacians on cell-centred lattices.
+
+On a lattice of cell centres, an operator that is translation invariant along a
+periodic axis is diagonalised by exp(i k x), k = 2 pi m / L; one whose boundary
+condition is the even reflection about the domain edge (a no-flux condition: a
+cell-centred Neumann stencil, SPH mirror particles, a cosine series) is diagonalised
+by cos(k x), k = pi m / L, i.e. the DCT-II forward (FFTW REDFT10) and DCT-III back
+(REDFT01). ``CellTransform`` composes the two: cosine transforms on the open axes,
+then a real-to-complex FFT on the periodic ones (pyfftw offers no R2HC), with plans
+made once and reused for every call. ``wavenumbers`` gives k in the same layout, so
+a method only supplies its symbol lambda(kx, ky) — exact k^2 (spectral), the 5-point
+stencil's (fd), or the SPH lattice sum — and ``apply`` multiplies by any function of it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pyfftw
+
+
+def wavenumbers(shape, size, periodic) -> tuple[np.ndarray, np.ndarray]:
+    """(kx, ky) in the layout of ``CellTransform``: rfft halves the last periodic axis."""
+    ny, nx = shape
+    Lx, Ly = size
+    px, py = periodic
+    kx = 2 * np.pi * np.arange(nx // 2 + 1) / Lx if px else np.pi * np.arange(nx) / Lx
+    if not py:
+        ky = np.pi * np.arange(ny) / Ly
+    elif px:
+        ky = 2 * np.pi * np.fft.fftfreq(ny, d=Ly / ny)
+    else:
+        ky = 2 * np.pi * np.arange(ny // 2 + 1) / Ly
+    return kx, ky
+
+
+class CellTransform:
+    """Planned transforms of a (ny, nx) field: cosine (REDFT10/01) on open axes, then rfft.
+
+    ``forward`` fills and returns an internal spectrum buffer; ``backward`` inverts
+    whatever that buffer holds, normalised, into a new flat array.
+    """
+
+    def __init__(self, shape, periodic, threads: int = 1):
+        px, py = periodic
+        flags = ("FFTW_MEASURE",)
+        self.real = pyfftw.empty_aligned(shape, dtype="float64")
+        self.stages = []
+        self.scale = 1.0
+        buf = self.real
+        cos_axes = [a for a, p in ((0, py), (1, px)) if not p]
+        if cos_axes:
+            mid = pyfftw.empty_aligned(shape, dtype="float64")
+            self.stages.append((
+                pyfftw.FFTW(buf, mid, axes=cos_axes, direction=["FFTW_REDFT10"] * len(cos_axes),
+                            flags=flags, threads=threads),
+                pyfftw.FFTW(mid, buf, axes=cos_axes, direction=["FFTW_REDFT01"] * len(cos_axes),
+                            flags=flags, threads=threads)))
+            self.scale /= math.prod(2 * shape[a] for a in cos_axes)
+            buf = mid
+        fft_axes = tuple(a for a, p in ((0, py), (1, px)) if p)
+        if fft_axes:
+            cshape = list(shape)
+            cshape[fft_axes[-1]] = shape[fft_axes[-1]] // 2 + 1
+            spec = pyfftw.empty_aligned(tuple(cshape), dtype="complex128")
+            self.stages.append((
+                pyfftw.FFTW(buf, spec, axes=fft_axes, flags=flags, threads=threads),
+                pyfftw.FFTW(spec, buf, axes=fft_axes, direction="FFTW_BACKWARD", flags=flags,
+                            threads=threads, normalise_idft=False)))
+            self.scale /= math.prod(shape[a] for a in fft_axes)
+            buf = spec
+        self.spec = buf
+
+    def forward(self, v: np.ndarray) -> np.ndarray:
+        self.real[:] = v.reshape(self.real.shape)
+        for fwd, _ in self.stages:
+            fwd.execute()
+        return self.spec
+
+    def backward(self) -> np.ndarray:
+        for _, bwd in reversed(self.stages):
+            bwd.execute()
+        return (self.real * self.scale).ravel()
+
+    def apply(self, v: np.ndarray, multiplier: np.ndarray) -> np.ndarray:
+        """The operator with eigenvalues ``multiplier`` applied to v.
+
+        Its k = 0 mode maps the mean of v to multiplier[0, 0] times it exactly; the
+        transforms round that by ~1e-16 per call, the same way each time, which over
+        10^4 steps is a visible mass drift, so the mean is restored.
+        """
+        spec = self.forward(v)
+        spec *= multiplier
+        out = self.backward()
+        return out + (multiplier.flat[0].real * np.mean(v) - np.mean(out))

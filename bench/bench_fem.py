@@ -1,0 +1,38 @@
+"""Finite elements (scikit-fem): the seed's periodic run, and lumped against consistent mass.
+
+- ``paper_periodic`` to t = 30000 for P1 and Q1 (lumped, the default): wall time, steps,
+  exponent, mass drift; for P1 also the explicit-Euler cost ratio and the check against a
+  run at a 4x tighter tolerance, as for the other methods.
+- The seed's droplet field (0.99 in 0.01, discontinuous; ``paper_droplet.toml`` at L0 to
+  t = 100) with lumped and consistent mass: which keeps c inside (0, 1), measured.
+"""
+
+from .common import explicit_ratio, paper, run_rows, timed, tolerance_check
+
+
+def _mass_rows(element: str) -> list[dict]:
+    rows = []
+    for mass in ("lumped", "consistent"):
+        sc = paper("paper_droplet", **{"fem.element": element, "fem.mass": mass, "time.t_end": 100.0,
+                                       "time.outputs": 10})
+        s, wall = timed(sc, "fem")
+        where = f"t = {s['t_fail']:.3g}" if s["t_fail"] is not None else "t = 100"
+        rows.append({"group": "fem", "name": f"droplet box, {element} {mass} mass: min c up to {where}",
+                     "value": min(s["c_min"]), "unit": "",
+                     "note": f"status {s['status']}, max c {max(s['c_max']):.6f}, {s['steps']} steps "
+                             f"({s['rejected_steps']} rejected), {wall:.1f} s; {s['reason'][:90]}"})
+    return rows
+
+
+def run() -> list[dict]:
+    rows = []
+    for element in ("P1", "Q1"):
+        sc = paper("paper_periodic", **{"fem.element": element})
+        summary, wall = timed(sc, "fem")
+        rows += run_rows("fem", summary, wall, f"paper_periodic {element} to t=30000")
+        if element == "P1":
+            rows += explicit_ratio(sc, "fem", 5.0, summary)
+            rows += tolerance_check(sc, "fem", summary)
+    for element in ("P1", "Q1"):
+        rows += _mass_rows(element)
+    return rows

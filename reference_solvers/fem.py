@@ -1,0 +1,418 @@
+"""Mixed (c, mu) finite elements on scikit-fem, DESIGN §2.
+
+Weak form, with test functions v in the P1 (triangles) or Q1 (quadrilaterals)
+space on a structured mesh of spacing h, vertices at (i h, j h)::
+
+    (dc/dt, v) = -M (grad mu, grad v)
+    (mu, v)    = (f0'(c), v) + kappa (grad c, grad v) + int_wall f_w'(c) v ds
+
+Both boundary conditions of a ``free`` side (n.grad c = n.grad mu = 0) and the
+no-flux half of a ``wall`` side are natural, so nothing is imposed; the wetting
+condition kappa n.grad c = -f_w'(c) is the facet integral. Periodic axes use
+scikit-fem's periodic meshes (``MeshTri1DG``/``MeshQuad1DG``), whose vertices on
+x = L are the ones on x = 0.
+
+With the mass matrix Mm (lumped: diag W, W the row sums of the consistent mass;
+or consistent) and the stiffness K, the nodal system is the contract of
+``sphch.discretization`` with
+
+    Lmu = Lc = -Mm^-1 K,   W = row sums of the consistent mass,
+    Gamma_i = int_wall phi_i ds  (the lumped facet mass; the shared code adds
+              g_i = Gamma_i f_w'(c_i) / W_i, the lumped facet integral),
+
+so that mass W.c is conserved exactly for either mass matrix (1^T K = 0) and the
+gradient energy is 1/2 c^T K c. The nonlinearity f0'(c) is taken at the nodes (its
+interpolant, multiplied by Mm), as the shared schemes evaluate it. The resolvent
+(I - a L + b L^2) x = r, multiplied through by Mm, is the symmetric positive
+definite system (Mm + a K + b K Mm^-1 K) x = Mm r, solved
+
+- on a mesh periodic on both axes exactly by FFT: K and Mm are circulant there
+  (``_periodic_resolvent``);
+- otherwise by sparse LU, kept in a small LRU cache, exact at the rungs of a ladder
+  of (a, b) and a preconditioner for conjugate gradients between them
+  (``_resolvent``). The schemes' steps repeat too rarely for exact reuse: the
+  paper's run at 50^2 to t = 1000 asked for 703 different (a, b) in 2244 solves.
+
+Fields reach the sample grid as the P1/Q1 interpolant evaluated at the sample
+cell centres, by its closed form on the structured mesh (a sparse matrix built
+once). scikit-fem's ``probes`` is not used: its periodic meshes have no point
+location, and its element finder tests every point against the union of all
+points' candidate elements, which needs 128 GiB for a 256^2 mesh sampled at its
+own spacing (the tests check the closed form against ``probes``). The wall facets
+are taken from the unfolded (non-periodic) tensor mesh, whose vertices are mapped
+onto the periodic ones: the periodic meshes have no facet basis.
+
+Lumped mass is the default because it is the one that keeps c inside (0, 1) where
+the field jumps: on the seed's droplet box (0.99 in 0.01, ``paper_droplet.toml`` at
+L0) both lumped P1 and Q1 run, with c in [0.0016, 0.9994], while consistent P1 and
+Q1 push c to 1 within t = 3e-4 and end as diverged (with either semi-implicit
+scheme; at L0/2 within t = 2e-5). On smooth fields both run, the consistent one
+with more steps (``bench/bench_fem.py`` measures both).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft
+import scipy.linalg
+import scipy.sparse as sp
+from scipy.sparse.linalg import LinearOperator, cg, splu
+from skfem import (Basis, BilinearForm, ElementQuad1, ElementTriP1, FacetBasis, LinearForm, MeshQuad1,
+                   MeshQuad1DG, MeshTri1, MeshTri1DG)
+from skfem.helpers import dot, grad
+
+from sphch.discretization import Discretization, Method
+from sphch.grid import sample_axes
+from sphch.scene import Scene
+
+# element -> (mesh, periodic mesh, element, sup over the periodic lattice of the symbol
+# of Mm^-1 K times h^2, for (lumped, consistent)). P1 lumped is the 5-point Laplacian
+# (8); Q1 is the tensor product K1 (x) M1 + M1 (x) K1 (lumped 4, consistent 2 x 12);
+# P1 consistent: (4 - 2 cx - 2 cy) / (1/2 + (cx + cy + cos(tx + ty))/6), largest on
+# the diagonal at cos t = 1 - sqrt 3, where it is 12 + 8 sqrt 3.
+ELEMENTS = {
+    "P1": (MeshTri1, MeshTri1DG, ElementTriP1, {False: 8.0, True: 12 + 8 * math.sqrt(3)}),
+    "Q1": (MeshQuad1, MeshQuad1DG, ElementQuad1, {False: 4.0, True: 24.0}),
+}
+SMALL_COPY = 8   # cells per axis of the copy whose spectrum bounds the boundary modes
+RUNGS = 4        # factorisations per octave of a + b
+LU_CACHE = 16    # factorisations kept (a run's steps span about three octaves at a time)
+LU_BUDGET = 2e8  # ... and at most this many non-zeros in their factors together (12 bytes each)
+CG_RTOL = 1e-12  # well below the 1e-10 relative energy rise the schemes reject a step for
+CG_MAXITER = 50
+
+
+@BilinearForm
+def mass(u, v, _):
+    """(u, v)."""
+    return u * v
+
+
+@BilinearForm
+def stiffness(u, v, _):
+    """(grad u, grad v)."""
+    return dot(grad(u), grad(v))
+
+
+@LinearForm
+def facet_measure(v, _):
+    """int_wall v ds: row sums of the facet mass, Gamma_i."""
+    return v
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What fixes the mesh: element, spacing, cells per axis, periodic axes, wall sides."""
+
+    element: str
+    h: float
+    nx: int
+    ny: int
+    periodic: tuple[bool, bool]
+    walls: tuple[str, ...]
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> "Layout":
+        ny, nx = scene.shape()
+        walls = tuple(side for side, kind in scene.boundary.items() if kind == "wall")
+        return cls(scene["fem"]["element"], scene.spacing, nx, ny, scene.periodic, walls)
+
+
+@dataclass(frozen=True)
+class Assembly:
+    """The assembled mesh: vertex table, consistent mass, stiffness, W and Gamma."""
+
+    layout: Layout
+    nodes: np.ndarray        # (ny + 1, nx + 1): the node at lattice vertex (i, j), periodic images included
+    lattice: np.ndarray      # (n, 2) integer (i, j) of each node, in [0, nx) x [0, ny) on periodic axes
+    mass: sp.csr_matrix      # consistent
+    stiffness: sp.csr_matrix
+    weights: np.ndarray      # W, row sums of the consistent mass
+    wall_measure: np.ndarray  # Gamma
+
+
+def assemble(layout: Layout) -> Assembly:
+    """Mesh, basis and the forms, assembled once."""
+    Mesh, PeriodicMesh, Element, _ = ELEMENTS[layout.element]
+    h, nx, ny = layout.h, layout.nx, layout.ny
+    x, y = np.arange(nx + 1) * h, np.arange(ny + 1) * h
+    plain = Mesh.init_tensor(x, y)
+    axes = [a for a in (0, 1) if layout.periodic[a]]
+    mesh = PeriodicMesh.init_tensor(x, y, periodic=axes) if axes else plain
+    basis = Basis(mesh, Element())
+    size = np.array([nx, ny])[:, None]
+    wrap = np.array(layout.periodic)[:, None]
+
+    def lattice_of(points):
+        ij = np.rint(points / h).astype(np.int64)
+        return np.where(wrap, ij % size, ij)
+
+    lattice = lattice_of(basis.doflocs)
+    nodes = np.empty((ny + 1, nx + 1), dtype=np.int64)
+    nodes[lattice[1], lattice[0]] = np.arange(basis.N)
+    J, I = np.mgrid[0:ny + 1, 0:nx + 1]
+    wi, wj = lattice_of(np.array([I.ravel(), J.ravel()]) * h)
+    nodes = nodes[wj, wi].reshape(ny + 1, nx + 1)
+
+    Mc = mass.assemble(basis).tocsr()
+    K = stiffness.assemble(basis).tocsr()
+    gamma = np.zeros(basis.N)
+    if layout.walls:
+        edge = {"left": (0, 0.0), "right": (0, nx * h), "bottom": (1, 0.0), "top": (1, ny * h)}
+        facets = np.concatenate([plain.facets_satisfying(lambda p, a=a, v=v: np.abs(p[a] - v) < 1e-9 * h)
+                                 for a, v in (edge[s] for s in layout.walls)])
+        on_plain = facet_measure.assemble(FacetBasis(plain, Element(), facets=facets))
+        pi, pj = np.rint(plain.p / h).astype(np.int64)
+        gamma = np.bincount(nodes[pj, pi], weights=on_plain, minlength=basis.N)
+    return Assembly(layout, nodes, lattice.T, Mc, K, np.asarray(Mc.sum(axis=1)).ravel(), gamma)
+
+
+def interpolation(a: Assembly, x: np.ndarray, y: np.ndarray) -> sp.csr_matrix:
+    """P with (P c)_k = the P1/Q1 interpolant of nodal c at (x_k, y_k), points in the domain.
+
+    In the cell [i, i+1] x [j, j+1] with local coordinates (xi, eta) in [0, 1]^2, Q1 is
+    bilinear; P1 is linear on the two triangles of ``MeshTri1.init_tensor``, split by
+    the diagonal from (i, j) to (i+1, j+1).
+    """
+    lay = a.layout
+    u, v = np.asarray(x, dtype=float).ravel() / lay.h, np.asarray(y, dtype=float).ravel() / lay.h
+    i = np.clip(np.floor(u).astype(np.int64), 0, lay.nx - 1)
+    j = np.clip(np.floor(v).astype(np.int64), 0, lay.ny - 1)
+    xi, eta = u - i, v - j
+    if lay.element == "Q1":
+        w = [(1 - xi) * (1 - eta), xi * (1 - eta), (1 - xi) * eta, xi * eta]
+    else:
+        w = [1 - np.maximum(xi, eta), np.maximum(xi - eta, 0), np.maximum(eta - xi, 0), np.minimum(xi, eta)]
+    cols = [a.nodes[j, i], a.nodes[j, i + 1], a.nodes[j + 1, i], a.nodes[j + 1, i + 1]]
+    rows = np.tile(np.arange(u.size), 4)
+    return sp.csr_matrix((np.concatenate(w), (rows, np.concatenate(cols))), shape=(u.size, a.weights.size))
+
+
+def _lap_bound(layout: Layout, consistent: bool) -> float:
+    """Spectral radius of Mm^-1 K (an upper bound of it).
+
+    Interior modes are bounded by the sup of the lattice symbol; modes bound to
+    free or wall sides and corners lie above it (P1 lumped: 8.30/h^2 against 8/h^2),
+    and are found exactly, by a dense generalised eigensolve, on a copy of the same
+    boundaries with at most SMALL_COPY cells per axis (they are local, and their
+    eigenvalue falls slightly as the domain grows).
+    """
+    symbol = ELEMENTS[layout.element][3][consistent] / layout.h**2
+    if all(layout.periodic):
+        return symbol
+    small = Layout(layout.element, layout.h, min(layout.nx, SMALL_COPY), min(layout.ny, SMALL_COPY),
+                   layout.periodic, layout.walls)
+    a = assemble(small)
+    M = a.mass.toarray() if consistent else np.diag(a.weights)
+    top = scipy.linalg.eigh(a.stiffness.toarray(), M, eigvals_only=True,
+                            subset_by_index=[a.weights.size - 1] * 2)[0]
+    return max(symbol, float(top))
+
+
+def supports(scene: Scene) -> str | None:
+    """Every boundary: periodic, free and wall, per axis and side."""
+    return None
+
+
+def lap_bound(scene: Scene) -> float:
+    return _lap_bound(Layout.from_scene(scene), scene["fem"]["mass"] == "consistent")
+
+
+def _sampler(a: Assembly, scene: Scene):
+    """c -> the interpolant at the sample cell centres, shape (ny, nx)."""
+    X, Y = np.meshgrid(*sample_axes(scene))
+    P = interpolation(a, X, Y)
+    return lambda c: (P @ c).reshape(X.shape)
+
+
+def _lu(A: sp.csc_matrix):
+    """Sparse LU of a symmetric positive definite or quasi-definite matrix, without pivoting.
+
+    Both kinds factorise stably in any symmetric order (Vanderbei 1995), so the
+    minimum-degree order on A + A^T is kept; SuperLU's default partial pivoting
+    would leave it, and on the block system swaps rows of -K into the pivots (droplet,
+    51^2 P1: 12.5 M non-zeros in the factors instead of 0.43 M).
+    """
+    return splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+
+
+def _on_pattern_of(A: sp.spmatrix, B: sp.spmatrix) -> sp.csc_matrix:
+    """A stored on the union of its and B's sparsity patterns (explicit zeros kept).
+
+    The minimum-degree order of the block system is better when its blocks share
+    one pattern; P1's K has no entries on the diagonal edges (right angles opposite
+    them) while the mass has (periodic 50^2: 0.68 M against 0.92 M non-zeros in
+    the factors).
+    """
+    A, B = A.tocoo(), B.tocoo()
+    return sp.csc_matrix((np.concatenate([A.data, np.zeros(B.nnz)]),
+                          (np.concatenate([A.row, B.row]), np.concatenate([A.col, B.col]))), shape=A.shape)
+
+
+def _rung(alpha: float, beta: float) -> tuple[float, float]:
+    """(a0, b0) = s (a, b) with s a power of 2^(1/RUNGS) that puts a0 + b0 on that ladder.
+
+    One scale for both keeps b0/a0 = b/a (the schemes' S/kappa), so a run meets one
+    rung per quarter octave of its step, not pairs of independently rounded ones.
+    """
+    total = alpha + beta
+    if total == 0:
+        return 0.0, 0.0
+    share = float(f"{beta / total:.12g}")  # the same key whatever the last bits of h M S, h M kappa
+    top = 2.0 ** (round(math.log2(total) * RUNGS) / RUNGS)
+    return top * (1 - share), top * share
+
+
+def _periodic_resolvent(a: Assembly, consistent: bool, stats: dict):
+    """solve and L on a mesh periodic on both axes, exactly, by FFT.
+
+    There every row of K and Mm is the same stencil, so both are circulant on the
+    vertex lattice and the discrete Fourier modes are their common eigenvectors:
+    with the symbols K^ and Mm^ (the FFT of one column of each, so nothing is
+    derived by hand), L has the eigenvalues -l = -K^/Mm^ and the resolvent is the
+    division by 1 + a l + b l^2, the same FEM system as the factorised path solves,
+    for any (a, b) at no set-up cost. The mean (mode 0) is kept, so mass is exact.
+    """
+    nodes = a.nodes[:-1, :-1]  # each node once, at its lattice place
+
+    def column(A):
+        e = np.zeros(a.weights.size)
+        e[nodes[0, 0]] = 1.0
+        return (A @ e)[nodes]
+
+    Mm = a.mass if consistent else sp.diags_array(a.weights)
+    lam = np.real(scipy.fft.rfft2(column(a.stiffness))) / np.real(scipy.fft.rfft2(column(Mm)))
+
+    def apply(v, factor):
+        out = np.empty_like(v)
+        out[nodes] = scipy.fft.irfft2(scipy.fft.rfft2(v[nodes]) * factor, s=nodes.shape)
+        return out
+
+    def solve(alpha, beta, r):
+        stats["solves"] += 1
+        return apply(r, 1.0 / (1.0 + alpha * lam + beta * lam * lam))
+
+    return solve, lambda v: apply(v, -lam)
+
+
+def _resolvent(a: Assembly, consistent: bool, stats: dict):
+    """solve(a, b, r) = x of (I - a L + b L^2) x = r for L = -Mm^-1 K, and L itself.
+
+    Multiplied through by Mm, the system is A(a, b) x = Mm r with the symmetric
+    positive definite A = Mm + a K + b K Mm^-1 K. It is factorised at (a0, b0), the
+    nearest rungs of a geometric ladder; for consistent mass in the symmetric
+    quasi-definite block form [[Mm + a K, sqrt(b) K], [sqrt(b) K, -Mm]] [x; u] =
+    [Mm r; 0] (u = sqrt(b) Mm^-1 K x, scaled so both diagonal blocks are O(1)). Exactly
+    there one LU solve is the answer, elsewhere conjugate gradients on A
+    preconditioned by that factorisation. The preconditioned spectrum lies between
+    1 and a/a0 = b/b0 (each eigenvalue is (1 + a l + b l^2) / (1 + a0 l + b0 l^2)),
+    within 2^(+-1/(2 RUNGS)), so CG converges in a few iterations (about 5 to
+    CG_RTOL), and every iterate keeps W.x = 1.Mm r exactly (1^T K = 0), so mass is
+    conserved whatever the tolerance.
+    """
+    K, W = a.stiffness.tocsc(), a.weights
+    n = W.size
+    if consistent:
+        Mm = a.mass.tocsc()
+        inv_mass = _lu(Mm).solve
+        mass_times = Mm.__matmul__
+        Kp = _on_pattern_of(K, Mm)
+        zeros = np.zeros(n)
+
+        def matrix(alpha, beta):
+            root = math.sqrt(beta)
+            return sp.block_array([[Mm + alpha * Kp, root * Kp], [root * Kp, -Mm]], format="csc")
+
+        def factor_solve(lu, z):
+            return lu.solve(np.concatenate([z, zeros]))[:n]
+    else:
+        KWK = (K @ sp.diags_array(1.0 / W) @ K).tocsc()
+
+        def inv_mass(v):
+            return v / W
+
+        def mass_times(v):
+            return W * v
+
+        def matrix(alpha, beta):
+            return (sp.diags_array(W) + alpha * K + beta * KWK).tocsc()
+
+        def factor_solve(lu, z):
+            return lu.solve(z)
+
+    def lap(v):
+        return -inv_mass(K @ v)
+
+    kept: OrderedDict = OrderedDict()
+
+    def factor(alpha, beta):
+        """The LU at a rung, least recently used ones dropped beyond LU_CACHE or LU_BUDGET."""
+        if (alpha, beta) in kept:
+            kept.move_to_end((alpha, beta))
+            return kept[(alpha, beta)]
+        stats["factorisations"] += 1
+        lu = kept[(alpha, beta)] = _lu(matrix(alpha, beta))
+        stats["factor_nnz"] = lu.L.nnz + lu.U.nnz
+        while len(kept) > 1 and (len(kept) > LU_CACHE or len(kept) * stats["factor_nnz"] > LU_BUDGET):
+            kept.popitem(last=False)
+        return lu
+
+    def count(_):
+        stats["cg_iterations"] += 1
+
+    def solve(alpha, beta, r):
+        stats["solves"] += 1
+        rhs = mass_times(r)
+        a0, b0 = _rung(alpha, beta)
+        lu = factor(a0, b0)
+        x = factor_solve(lu, rhs)
+        if (a0, b0) == (alpha, beta):
+            return x
+        A = LinearOperator((n, n), matvec=lambda v: mass_times(v) + alpha * (K @ v) + beta * (K @ inv_mass(K @ v)),
+                           dtype=float)
+        P = LinearOperator((n, n), matvec=lambda z: factor_solve(lu, z), dtype=float)
+        x, info = cg(A, rhs, x0=x, rtol=CG_RTOL, atol=0.0, maxiter=CG_MAXITER, M=P, callback=count)
+        if info != 0:
+            raise RuntimeError(f"fem: conjugate gradients did not reach rtol {CG_RTOL:g} in {CG_MAXITER} "
+                               f"iterations at (a, b) = ({alpha:g}, {beta:g})")
+        return x
+
+    return solve, lap
+
+
+def discretize(scene: Scene) -> Discretization:
+    layout = Layout.from_scene(scene)
+    consistent = scene["fem"]["mass"] == "consistent"
+    a = assemble(layout)
+    stats = {"factorisations": 0, "solves": 0, "cg_iterations": 0, "element": layout.element,
+             "mass": scene["fem"]["mass"]}
+    periodic = all(layout.periodic)
+    stats["resolvent"] = "fft" if periodic else "lu+cg"
+    solve, lap = (_periodic_resolvent if periodic else _resolvent)(a, consistent, stats)
+    K = a.stiffness
+    return Discretization(
+        method="fem",
+        points=a.lattice * layout.h,
+        weights=a.weights,
+        wall_measure=a.wall_measure,
+        lap_mu=lap,
+        lap_c=lap,
+        solve=solve,
+        gradient_energy=lambda c: 0.5 * float(c @ (K @ c)),
+        sample=_sampler(a, scene),
+        lap_bound=_lap_bound(layout, consistent),
+        stats=stats,
+    )
+
+
+METHOD = Method(
+    name="fem",
+    supports=supports,
+    lap_bound=lap_bound,
+    discretize=discretize,
+    description="mixed (c, mu) P1/Q1 finite elements on scikit-fem, lumped or consistent mass",
+)

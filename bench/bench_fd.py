@@ -26,12 +26,14 @@ from sphch import metrics, schemes
 from sphch import scene as scenes
 from sphch.run import simulate
 
+from .common import timed
+
 SCENE = Path(__file__).resolve().parent.parent / "studies" / "scenes" / "paper_periodic.toml"
 HORIZON = 200.0  # the shortened horizon of the fd / fd-pypde comparison
 
 
 def _run(scene, method):
-    summary, _ = simulate(scene, method)
+    summary, _ = timed(scene, method)
     if summary["status"] != "ok":
         raise RuntimeError(f"{method}: {summary['status']} {summary['reason']}")
     return summary

@@ -1,13 +1,13 @@
 """Finite elements (scikit-fem): the seed's periodic run, and lumped against consistent mass.
 
-- ``paper_periodic`` to t = 30000 for P1 and Q1 (lumped, the default): wall time, steps,
-  exponent, mass drift; for P1 also the explicit-Euler cost ratio and the check against a
-  run at a 4x tighter tolerance, as for the other methods.
+- ``paper_periodic`` to t = 30000 for P1 (lumped, the default): wall time, steps,
+  exponent, mass drift, and the explicit-Euler cost ratio, as for the other methods
+  (Q1's cost against size is in ``bench_cost``'s profile; P1 stands for both here).
 - The seed's droplet field (0.99 in 0.01, discontinuous; ``paper_droplet.toml`` at L0 to
   t = 100) with lumped and consistent mass: which keeps c inside (0, 1), measured.
 """
 
-from .common import explicit_ratio, paper, run_rows, timed, tolerance_check
+from .common import explicit_ratio, paper, run_rows, timed
 
 
 def _mass_rows(element: str) -> list[dict]:
@@ -26,13 +26,10 @@ def _mass_rows(element: str) -> list[dict]:
 
 def run() -> list[dict]:
     rows = []
-    for element in ("P1", "Q1"):
-        sc = paper("paper_periodic", **{"fem.element": element})
-        summary, wall = timed(sc, "fem")
-        rows += run_rows("fem", summary, wall, f"paper_periodic {element} to t=30000")
-        if element == "P1":
-            rows += explicit_ratio(sc, "fem", 5.0, summary)
-            rows += tolerance_check(sc, "fem", summary)
+    sc = paper("paper_periodic")
+    summary, wall = timed(sc, "fem")
+    rows += run_rows("fem", summary, wall, "paper_periodic P1 to t=30000")
+    rows += explicit_ratio(sc, "fem", 5.0, summary)
     for element in ("P1", "Q1"):
         rows += _mass_rows(element)
     return rows

@@ -16,10 +16,18 @@ def paper(name: str, **overrides) -> scene.Scene:
     return scene.load(SCENES / f"{name}.toml", overrides)
 
 
+_RUNS: dict = {}
+
+
 def timed(sc: scene.Scene, method: str) -> tuple[dict, float]:
-    t0 = time.perf_counter()
-    summary, _ = run.simulate(sc, method)
-    return summary, time.perf_counter() - t0
+    """A run and its wall time; each (scene, method) runs once per `make bench`, so modules
+    that compare against the same run (fd and spectral, say) share it."""
+    key = (sc.digest(), method)
+    if key not in _RUNS:
+        t0 = time.perf_counter()
+        summary, _ = run.simulate(sc, method)
+        _RUNS[key] = (summary, time.perf_counter() - t0)
+    return _RUNS[key]
 
 
 def explicit_ratio(sc: scene.Scene, method: str, horizon: float, full: dict) -> list[dict]:

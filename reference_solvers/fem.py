@@ -57,7 +57,6 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.fft
 import scipy.linalg
 import scipy.sparse as sp
 from scipy.sparse.linalg import LinearOperator, cg, splu
@@ -68,6 +67,7 @@ from skfem.helpers import dot, grad
 from sphch.discretization import Discretization, Method
 from sphch.grid import sample_axes
 from sphch.scene import Scene
+from sphch.transforms import CellTransform
 
 # element -> (mesh, periodic mesh, element, sup over the periodic lattice of the symbol
 # of Mm^-1 K times h^2, for (lumped, consistent)). P1 lumped is the 5-point Laplacian
@@ -285,11 +285,13 @@ def _periodic_resolvent(a: Assembly, consistent: bool, stats: dict):
         return (A @ e)[nodes]
 
     Mm = a.mass if consistent else sp.diags_array(a.weights)
-    lam = np.real(scipy.fft.rfft2(column(a.stiffness))) / np.real(scipy.fft.rfft2(column(Mm)))
+    tr = CellTransform(nodes.shape, (True, True))
+    K_hat = np.real(tr.forward(column(a.stiffness))).copy()
+    lam = K_hat / np.real(tr.forward(column(Mm)))
 
     def apply(v, factor):
         out = np.empty_like(v)
-        out[nodes] = scipy.fft.irfft2(scipy.fft.rfft2(v[nodes]) * factor, s=nodes.shape)
+        out[nodes] = tr.apply(v[nodes], factor).reshape(nodes.shape)
         return out
 
     def solve(alpha, beta, r):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import html
 import importlib
 import json
 import pkgutil
@@ -15,6 +14,7 @@ from pathlib import Path
 import bench
 from sphch import provenance
 from sphch.run import atomic_write
+from studies import report
 
 
 def main(argv=None) -> int:
@@ -45,16 +45,9 @@ def main(argv=None) -> int:
     doc = {"rows": [{k: v for k, v in r.items() if k != "image"} for r in rows], "versions": provenance.versions(), "machine": provenance.machine(),
            "git": provenance.git_commit(), "total_s": time.perf_counter() - t0}
     atomic_write(out / "bench.json", json.dumps(doc, indent=1).encode())
-    table = [r for r in rows if "image" not in r]
-    body = "".join(f"<tr><td>{html.escape(r['group'])}</td><td>{html.escape(r['name'])}</td>"
-                   f"<td style='text-align:right'>{r['value']:.5g}</td><td>{html.escape(r['unit'])}</td>"
-                   f"<td>{html.escape(r['note'])}</td></tr>" for r in table)
-    figures = "".join(f"<figure><img alt='{html.escape(r['name'])}' src='data:image/png;base64,{r['image']}'>"
-                      f"<figcaption>{html.escape(r['name'])}</figcaption></figure>" for r in rows if "image" in r)
-    page = (f"<!doctype html><html><head><meta charset='utf-8'><title>sphch benchmarks</title></head><body>"
-            f"<h1>sphch benchmarks</h1><p>git {html.escape(doc['git'])}, {html.escape(json.dumps(doc['machine']))}, "
-            f"total {doc['total_s']:.0f} s</p>{figures}<table border='1' cellpadding='3'><tr><th>group</th><th>what</th>"
-            f"<th>value</th><th>unit</th><th>note</th></tr>{body}</table></body></html>")
+    page = report.ENV.get_template("bench.html.j2").render(
+        title="sphch benchmarks", prov=report.header(), total_s=doc["total_s"],
+        rows=[r for r in rows if "image" not in r], figures=[r for r in rows if "image" in r])
     atomic_write(out / "bench.html", page.encode())
     print(f"wrote {out / 'bench.html'} in {doc['total_s']:.0f} s")
     return 0

@@ -1,14 +1,11 @@
-"""SPH engine (issue 3): the seed's periodic run, assembly cost, step cost, solver iterations.
+"""SPH engine (issue 3): the seed's periodic run, solver iterations, operator application.
 
 - ``paper_periodic.toml`` to t = 30000 (target: under 60 s on 2 cores), its Omega
   exponent, mass drift, the check against a 4x tighter tolerance, and the speed per
   unit simulated time against the seed's explicit dt = 0.001 on the same particles
   (``common.explicit_ratio``: the explicit run timed on a short horizon, side by side).
-- Assembly (neighbour search, Shepard volumes, Brookshaw matrix) for 256^2 and 1024^2
-  particles: wall time and peak memory, each in a fresh subprocess (peak RSS above
-  the interpreter's baseline); 1024^2 must fit in 8 GiB.
-- Time per semi-implicit step of the shared scheme against particle count (64^2 to
-  1024^2), regular and at +-5 % disorder, with GMRES iterations per solve.
+- Assembly time, memory and time per step against particle count (64^2 to 1024^2)
+  are in ``bench_cost``, side by side with the grid methods.
 - GMRES iterations per solve against disorder on 100^2 particles, for the scheme's
   (a, b) at small and large dt; the lattice-preconditioned GMRES solve against the
   sparse LU (factorisation once per dt, then a solve).
@@ -18,36 +15,16 @@
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
 import time
 
 import numpy as np
 
 from bench.common import explicit_ratio, paper, run_rows, timed, tolerance_check
-from sphch import initial, kernels, operators, particles, schemes, sph
-from sphch.thermo import FreeEnergy
+from sphch import kernels, operators, particles, sph
 from sphch.resolvent import KrylovResolvent, LUResolvent
 
 G = "sph"
 S_AUTO, KAPPA = 10.44, 2.0  # stabilisation of the seed's free energy, and kappa
-STEP_SIZES = (64, 128, 256, 512, 1024)
-ASSEMBLY_SIZES = (256, 1024)
-
-_ASSEMBLE = """
-import json, resource, sys, time
-from sphch import kernels, operators, particles
-n = int(sys.argv[1])
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-t = time.perf_counter()
-p = particles.lattice((n, n), 1.0, (True, True), 0.05, 0)
-asm = operators.assemble_particles(p, kernels.Kernel("quintic", 3.1))
-wall = time.perf_counter() - t
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({"wall": wall, "peak_mb": peak / 1024, "above_mb": (peak - base) / 1024,
-                  "nnz": int(asm.laplacian.nnz)}))
-"""
 
 
 def _cpu(f, reps: int, rounds: int = 3) -> float:
@@ -70,45 +47,6 @@ def _paper_periodic() -> list[dict]:
                  "unit": "bool", "note": f"{wall:.1f} s on this machine"})
     rows += explicit_ratio(sc, "sph", 5.0, summary)
     rows += tolerance_check(sc, "sph", summary)
-    return rows
-
-
-def _assembly() -> list[dict]:
-    rows = []
-    for n in ASSEMBLY_SIZES:
-        out = subprocess.run([sys.executable, "-c", _ASSEMBLE, str(n)], capture_output=True, text=True,
-                             timeout=1800, check=True)
-        m = json.loads(out.stdout.strip().splitlines()[-1])
-        note = f"+-5 % disorder, periodic, support 3.1 L0, {m['nnz']} non-zeros"
-        rows.append({"group": G, "name": f"assembly {n}^2 particles: wall time", "value": m["wall"], "unit": "s",
-                     "note": note})
-        rows.append({"group": G, "name": f"assembly {n}^2 particles: peak memory", "value": m["peak_mb"],
-                     "unit": "MB", "note": f"{m['above_mb']:.0f} MB above the interpreter; limit 8192 MB"})
-    return rows
-
-
-def _step_cost() -> list[dict]:
-    rows = []
-    for d in (0.0, 0.05):
-        for n in STEP_SIZES:
-            sc = paper("paper_periodic", **{"domain.size": [n, n], "sph.disorder": d, "time.t_end": 2.0,
-                                            "time.dt": 0.25, "time.dt_max": 0.25, "time.outputs": [2.0]})
-            t = time.process_time()
-            disc = sph.discretize(sc)
-            setup = time.process_time() - t
-            fe = FreeEnergy.from_scene(sc)
-            c0 = initial.evaluate(sc, disc.points[:, 0], disc.points[:, 1])
-            t = time.process_time()
-            traj = schemes.integrate(disc, fe, None, c0, schemes.output_times(2.0, [2.0]), sc["time"])
-            cpu = time.process_time() - t
-            st = disc.stats
-            attempts = traj.steps + traj.rejected
-            its = st["iterations"] / max(st["solves"], 1)
-            rows.append({"group": G, "name": f"semi-implicit step, {n}^2 particles, disorder {d:g}",
-                         "value": cpu / attempts * 1e3, "unit": "ms CPU",
-                         "note": f"{attempts} steps tried, {st['solves']} solves, {its:.1f} GMRES iterations "
-                                 f"per solve (max {st['iterations_max']}); set-up {setup:.2f} s CPU "
-                                 f"(assembly, FFTW plans{', lap_bound by ARPACK' if d else ''})"})
     return rows
 
 
@@ -159,5 +97,5 @@ def _operator_application() -> list[dict]:
 
 
 def run() -> list[dict]:
-    return _paper_periodic() + _assembly() + _step_cost() + _solvers() + _operator_application()
+    return _paper_periodic() + _solvers() + _operator_application()
 

@@ -26,12 +26,11 @@ interpolant, multiplied by Mm), as the shared schemes evaluate it. The resolvent
 (I - a L + b L^2) x = r, multiplied through by Mm, is the symmetric positive
 definite system (Mm + a K + b K Mm^-1 K) x = Mm r, solved
 
-- on a mesh periodic on both axes exactly by FFT: K and Mm are circulant there
-  (``_periodic_resolvent``);
-- otherwise by sparse LU, kept in a small LRU cache, exact at the rungs of a ladder
-  of (a, b) and a preconditioner for conjugate gradients between them
-  (``_resolvent``). The schemes' steps repeat too rarely for exact reuse: the
-  paper's run at 50^2 to t = 1000 asked for 703 different (a, b) in 2244 solves.
+by the Fourier/cosine transforms of the vertex lattice (``_lattice_resolvent``):
+exactly for Q1 and for P1 without corners (lumped) or sides (consistent), as the
+preconditioner of conjugate gradients otherwise. No factorisation is needed at any dt: the schemes' steps
+repeat too rarely for reuse (the paper's run at 50^2 to t = 1000 asked for 703
+different (a, b) in 2244 solves), and a sparse LU per step costs 5-10 times a step.
 
 Fields reach the sample grid as the P1/Q1 interpolant evaluated at the sample
 cell centres, by its closed form on the structured mesh (a sparse matrix built
@@ -52,8 +51,8 @@ with more steps (``bench/bench_fem.py`` measures both).
 
 from __future__ import annotations
 
+import logging
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,9 +78,8 @@ ELEMENTS = {
     "Q1": (MeshQuad1, MeshQuad1DG, ElementQuad1, {False: 4.0, True: 24.0}),
 }
 SMALL_COPY = 8   # cells per axis of the copy whose spectrum bounds the boundary modes
-RUNGS = 4        # factorisations per octave of a + b
-LU_CACHE = 16    # factorisations kept (a run's steps span about three octaves at a time)
-LU_BUDGET = 2e8  # ... and at most this many non-zeros in their factors together (12 bytes each)
+# scikit-fem's own tensor meshes are Fortran-ordered; it says so on every mesh of over 1000 vertices
+logging.getLogger("skfem.mesh.mesh").addFilter(lambda record: "C_CONTIGUOUS" not in record.getMessage())
 CG_RTOL = 1e-12  # well below the 1e-10 relative energy rise the schemes reject a step for
 CG_MAXITER = 50
 
@@ -229,139 +227,67 @@ def _sampler(a: Assembly, scene: Scene):
     return lambda c: (P @ c).reshape(X.shape)
 
 
-def _lu(A: sp.csc_matrix):
-    """Sparse LU of a symmetric positive definite or quasi-definite matrix, without pivoting.
+def _lattice_resolvent(a: Assembly, consistent: bool, stats: dict):
+    """solve(a, b, r) = x of (I - a L + b L^2) x = r for L = -Mm^-1 K, and L itself.
 
-    Both kinds factorise stably in any symmetric order (Vanderbei 1995), so the
-    minimum-degree order on A + A^T is kept; SuperLU's default partial pivoting
-    would leave it, and on the block system swaps rows of -K into the pivots (droplet,
-    51^2 P1: 12.5 M non-zeros in the factors instead of 0.43 M).
+    Multiplied through by Mm the system is A x = Mm r, A = Mm + a K + b K Mm^-1 K,
+    symmetric positive definite. On the structured mesh K and Mm have one stencil
+    at every node, and at a free or wall side their rows are the even reflection of
+    it about the boundary node with half (corner: quarter) weight; so with the
+    trapezoidal lattice weights W_lat, W_lat^-1 K and W_lat^-1 Mm are diagonalised by
+    the Fourier modes on periodic axes and the DCT-I on the others
+    (``CellTransform(vertices=True)``). Their symbols are the transforms of one
+    column each, at a corner node (where every mode is 1), so nothing is derived by
+    hand: kappa^ and mu^, and A is diagonal with mu^ + a kappa^ + b kappa^2 / mu^ for
+    any (a, b) at no set-up cost.
+
+    That holds exactly for Q1 (tensor products of 1D elements), for lumped P1 with
+    a periodic axis and for consistent P1 periodic on both; there one division is
+    the answer. Otherwise the triangles' diagonals break the reflection: at the
+    corners for the lumped mass (h^2/6 and h^2/3, not h^2/4) and along every open
+    side for the consistent mass, so there the lattice inverse (lumped) is the
+    preconditioner of conjugate gradients on the assembled A: a few iterations, no
+    factorisation at any dt. The mass W.x = W.r of the exact solution (1^T K = 0)
+    is restored after CG, whose preconditioner conserves the lattice mass instead.
     """
-    return splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    layout = a.layout
+    px, py = layout.periodic
+    nodes = a.nodes[:a.nodes.shape[0] - py, :a.nodes.shape[1] - px]  # each node once, at its lattice place
+    tr = CellTransform(nodes.shape, layout.periodic, vertices=True)
+    W, K = a.weights, a.stiffness
+    W_lat = np.empty_like(W)
+    W_lat[nodes.ravel()] = tr.weights * W.sum()
+    # P1 breaks the reflection only at corners (lumped) or along every open side (consistent)
+    exact = layout.element == "Q1" or (px and py) or (not consistent and (px or py))
 
-
-def _on_pattern_of(A: sp.spmatrix, B: sp.spmatrix) -> sp.csc_matrix:
-    """A stored on the union of its and B's sparsity patterns (explicit zeros kept).
-
-    The minimum-degree order of the block system is better when its blocks share
-    one pattern; P1's K has no entries on the diagonal edges (right angles opposite
-    them) while the mass has (periodic 50^2: 0.68 M against 0.92 M non-zeros in
-    the factors).
-    """
-    A, B = A.tocoo(), B.tocoo()
-    return sp.csc_matrix((np.concatenate([A.data, np.zeros(B.nnz)]),
-                          (np.concatenate([A.row, B.row]), np.concatenate([A.col, B.col]))), shape=A.shape)
-
-
-def _rung(alpha: float, beta: float) -> tuple[float, float]:
-    """(a0, b0) = s (a, b) with s a power of 2^(1/RUNGS) that puts a0 + b0 on that ladder.
-
-    One scale for both keeps b0/a0 = b/a (the schemes' S/kappa), so a run meets one
-    rung per quarter octave of its step, not pairs of independently rounded ones.
-    """
-    total = alpha + beta
-    if total == 0:
-        return 0.0, 0.0
-    share = float(f"{beta / total:.12g}")  # the same key whatever the last bits of h M S, h M kappa
-    top = 2.0 ** (round(math.log2(total) * RUNGS) / RUNGS)
-    return top * (1 - share), top * share
-
-
-def _periodic_resolvent(a: Assembly, consistent: bool, stats: dict):
-    """solve and L on a mesh periodic on both axes, exactly, by FFT.
-
-    There every row of K and Mm is the same stencil, so both are circulant on the
-    vertex lattice and the discrete Fourier modes are their common eigenvectors:
-    with the symbols K^ and Mm^ (the FFT of one column of each, so nothing is
-    derived by hand), L has the eigenvalues -l = -K^/Mm^ and the resolvent is the
-    division by 1 + a l + b l^2, the same FEM system as the factorised path solves,
-    for any (a, b) at no set-up cost. The mean (mode 0) is kept, so mass is exact.
-    """
-    nodes = a.nodes[:-1, :-1]  # each node once, at its lattice place
-
-    def column(A):
-        e = np.zeros(a.weights.size)
+    def symbol(A):
+        e = np.zeros(W.size)
         e[nodes[0, 0]] = 1.0
-        return (A @ e)[nodes]
+        return np.real(tr.forward((A @ e / W_lat)[nodes])).copy()
 
-    Mm = a.mass if consistent else sp.diags_array(a.weights)
-    tr = CellTransform(nodes.shape, (True, True))
-    K_hat = np.real(tr.forward(column(a.stiffness))).copy()
-    lam = K_hat / np.real(tr.forward(column(Mm)))
+    kappa = symbol(K)
+    mu = symbol(a.mass) if consistent and exact else np.ones_like(kappa)
 
     def apply(v, factor):
         out = np.empty_like(v)
         out[nodes] = tr.apply(v[nodes], factor).reshape(nodes.shape)
         return out
 
-    def solve(alpha, beta, r):
-        stats["solves"] += 1
-        return apply(r, 1.0 / (1.0 + alpha * lam + beta * lam * lam))
+    stats["resolvent"] = "fft" if exact else "fft-preconditioned cg"
+    if exact:
+        lam = kappa / mu
 
-    return solve, lambda v: apply(v, -lam)
+        def solve(alpha, beta, r):
+            stats["solves"] += 1
+            return apply(r, 1.0 / (1.0 + alpha * lam + beta * lam * lam))
 
+        return solve, lambda v: apply(v, -lam)
 
-def _resolvent(a: Assembly, consistent: bool, stats: dict):
-    """solve(a, b, r) = x of (I - a L + b L^2) x = r for L = -Mm^-1 K, and L itself.
-
-    Multiplied through by Mm, the system is A(a, b) x = Mm r with the symmetric
-    positive definite A = Mm + a K + b K Mm^-1 K. It is factorised at (a0, b0), the
-    nearest rungs of a geometric ladder; for consistent mass in the symmetric
-    quasi-definite block form [[Mm + a K, sqrt(b) K], [sqrt(b) K, -Mm]] [x; u] =
-    [Mm r; 0] (u = sqrt(b) Mm^-1 K x, scaled so both diagonal blocks are O(1)). Exactly
-    there one LU solve is the answer, elsewhere conjugate gradients on A
-    preconditioned by that factorisation. The preconditioned spectrum lies between
-    1 and a/a0 = b/b0 (each eigenvalue is (1 + a l + b l^2) / (1 + a0 l + b0 l^2)),
-    within 2^(+-1/(2 RUNGS)), so CG converges in a few iterations (about 5 to
-    CG_RTOL), and every iterate keeps W.x = 1.Mm r exactly (1^T K = 0), so mass is
-    conserved whatever the tolerance.
-    """
-    K, W = a.stiffness.tocsc(), a.weights
-    n = W.size
     if consistent:
-        Mm = a.mass.tocsc()
-        inv_mass = _lu(Mm).solve
-        mass_times = Mm.__matmul__
-        Kp = _on_pattern_of(K, Mm)
-        zeros = np.zeros(n)
-
-        def matrix(alpha, beta):
-            root = math.sqrt(beta)
-            return sp.block_array([[Mm + alpha * Kp, root * Kp], [root * Kp, -Mm]], format="csc")
-
-        def factor_solve(lu, z):
-            return lu.solve(np.concatenate([z, zeros]))[:n]
+        inv_mass, mass_times = splu(a.mass.tocsc()).solve, a.mass.__matmul__
     else:
-        KWK = (K @ sp.diags_array(1.0 / W) @ K).tocsc()
-
-        def inv_mass(v):
-            return v / W
-
-        def mass_times(v):
-            return W * v
-
-        def matrix(alpha, beta):
-            return (sp.diags_array(W) + alpha * K + beta * KWK).tocsc()
-
-        def factor_solve(lu, z):
-            return lu.solve(z)
-
-    def lap(v):
-        return -inv_mass(K @ v)
-
-    kept: OrderedDict = OrderedDict()
-
-    def factor(alpha, beta):
-        """The LU at a rung, least recently used ones dropped beyond LU_CACHE or LU_BUDGET."""
-        if (alpha, beta) in kept:
-            kept.move_to_end((alpha, beta))
-            return kept[(alpha, beta)]
-        stats["factorisations"] += 1
-        lu = kept[(alpha, beta)] = _lu(matrix(alpha, beta))
-        stats["factor_nnz"] = lu.L.nnz + lu.U.nnz
-        while len(kept) > 1 and (len(kept) > LU_CACHE or len(kept) * stats["factor_nnz"] > LU_BUDGET):
-            kept.popitem(last=False)
-        return lu
+        inv_mass, mass_times = (lambda v: v / W), (lambda v: W * v)
+    n = W.size
 
     def count(_):
         stats["cg_iterations"] += 1
@@ -369,32 +295,26 @@ def _resolvent(a: Assembly, consistent: bool, stats: dict):
     def solve(alpha, beta, r):
         stats["solves"] += 1
         rhs = mass_times(r)
-        a0, b0 = _rung(alpha, beta)
-        lu = factor(a0, b0)
-        x = factor_solve(lu, rhs)
-        if (a0, b0) == (alpha, beta):
-            return x
         A = LinearOperator((n, n), matvec=lambda v: mass_times(v) + alpha * (K @ v) + beta * (K @ inv_mass(K @ v)),
                            dtype=float)
-        P = LinearOperator((n, n), matvec=lambda z: factor_solve(lu, z), dtype=float)
-        x, info = cg(A, rhs, x0=x, rtol=CG_RTOL, atol=0.0, maxiter=CG_MAXITER, M=P, callback=count)
+        factor = 1.0 / (mu + alpha * kappa + beta * kappa * kappa / mu)
+        P = LinearOperator((n, n), matvec=lambda z: apply(z / W_lat, factor), dtype=float)
+        x, info = cg(A, rhs, x0=P @ rhs, rtol=CG_RTOL, atol=0.0, maxiter=CG_MAXITER, M=P, callback=count)
         if info != 0:
             raise RuntimeError(f"fem: conjugate gradients did not reach rtol {CG_RTOL:g} in {CG_MAXITER} "
                                f"iterations at (a, b) = ({alpha:g}, {beta:g})")
-        return x
+        return x + (W @ r - W @ x) / W.sum()
 
-    return solve, lap
+    return solve, lambda v: -inv_mass(K @ v)
 
 
 def discretize(scene: Scene) -> Discretization:
     layout = Layout.from_scene(scene)
     consistent = scene["fem"]["mass"] == "consistent"
     a = assemble(layout)
-    stats = {"factorisations": 0, "solves": 0, "cg_iterations": 0, "element": layout.element,
+    stats = {"solves": 0, "cg_iterations": 0, "element": layout.element,
              "mass": scene["fem"]["mass"]}
-    periodic = all(layout.periodic)
-    stats["resolvent"] = "fft" if periodic else "lu+cg"
-    solve, lap = (_periodic_resolvent if periodic else _resolvent)(a, consistent, stats)
+    solve, lap = _lattice_resolvent(a, consistent, stats)
     K = a.stiffness
     return Discretization(
         method="fem",

@@ -151,6 +151,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "stabilization": Key((str, int, float), "auto", "semi-implicit: S of the linear stabilisation; "
                              "'auto' = max f0'' over the binodal range and the range of c reached, for BDF2; half of it for Euler", None),
         "energy_check": Key(bool, True, "semi-implicit: reject (and halve) a step that raises the energy", None),
+        "max_steps": Key(int, 0, "semi-implicit: a budget of tried steps (accepted and rejected); a run "
+                         "that spends it ends as failed at its t (0: no budget)", _range(0, None)),
         "outputs": Key((int, list), 30, "a count of log-spaced output times in [t_end/1000, t_end], "
                        "or a list of times", _outputs),
         "allow_unstable": Key(bool, False, "explicit: allow dt above the stability limit (stability "

@@ -64,8 +64,8 @@ class Trajectory:
     solves: int = 0
     dt_history: list = field(default_factory=list)  # (t, dt) of each accepted step
 
-    def fail(self, t: float, reason: str) -> None:
-        self.status, self.t_fail, self.reason = "diverged", float(t), reason
+    def fail(self, t: float, reason: str, status: str = "diverged") -> None:
+        self.status, self.t_fail, self.reason = status, float(t), reason
 
 
 @dataclass(frozen=True)
@@ -293,7 +293,7 @@ STEPPERS = {"semi-implicit": BDF2Stepper, "semi-implicit-euler": EulerStepper}
 
 def adaptive(model: Model, c, times, *, scheme: str, dt0: float, tolerance: float, S: float | None,
              dt_min: float = 1e-9, dt_max: float = math.inf, energy_check: bool = True,
-             progress: bool | None = None) -> Trajectory:
+             max_steps: int | None = None, progress: bool | None = None) -> Trajectory:
     """Drive a stepper through the output times with error-controlled steps.
 
     A trial step is accepted when it stays admissible, its estimated relative error
@@ -301,6 +301,7 @@ def adaptive(model: Model, c, times, *, scheme: str, dt0: float, tolerance: floa
     The next step is h (tol/err)^(1/(p+1)), safety 0.9, within [0.2 h, 2 h], rounded
     down onto the ladder 2^(k/4) so that methods which factorise can reuse their
     factorisations. Output times are reached exactly, in at most two equal steps.
+    A run that has tried ``max_steps`` steps (accepted and rejected) ends as failed.
     """
     traj = Trajectory()
     stepper = STEPPERS[scheme](model, S, traj)
@@ -320,6 +321,10 @@ def adaptive(model: Model, c, times, *, scheme: str, dt0: float, tolerance: floa
                 last = remaining <= h_max * (1 + 1e-9)
                 landing = remaining <= 2 * h_max * (1 + 1e-9)
                 h = remaining if last else (remaining / 2 if landing else h_max)
+                if max_steps is not None and traj.steps + traj.rejected >= max_steps:
+                    traj.fail(t, f"time.max_steps = {max_steps} steps tried by t = {t:.6g} (dt = {h:.3g})", "failed")
+                    bar.close()
+                    return traj
                 new, err, why = stepper.trial(c, h)
                 F_new = model.energy(new) if why is None else math.inf
                 raised = energy_check and F_new > F + ENERGY_RTOL * max(abs(F), 1.0)
@@ -371,4 +376,4 @@ def integrate(disc: Discretization, fe: FreeEnergy, wall: WallLaw | None, c0, ti
     S = None if scheme["stabilization"] == "auto" else float(scheme["stabilization"])
     return adaptive(model, np.array(c0, dtype=float), times, scheme=scheme["scheme"], dt0=scheme["dt"],
                     tolerance=scheme["tolerance"], S=S, dt_min=scheme["dt_min"], dt_max=scheme["dt_max"],
-                    energy_check=scheme["energy_check"], progress=progress)
+                    energy_check=scheme["energy_check"], max_steps=scheme["max_steps"] or None, progress=progress)

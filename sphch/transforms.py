@@ -10,6 +10,12 @@ then a real-to-complex FFT on the periodic ones (pyfftw offers no R2HC), with pl
 made once and reused for every call. ``wavenumbers`` gives k in the same layout, so
 a method only supplies its symbol lambda(kx, ky) — exact k^2 (spectral), the 5-point
 stencil's (fd), or the SPH lattice sum — and ``apply`` multiplies by any function of it.
+
+On a lattice of *vertices* that includes the boundary nodes (finite elements on a
+structured mesh), the even reflection about the boundary node is diagonalised by
+cos(pi m j / (n - 1)), the DCT-I (FFTW REDFT00, its own inverse up to 2 (n - 1)):
+``CellTransform(..., vertices=True)``. There the mass of a field is the trapezoidal
+sum (half weights on boundary nodes), and ``apply`` keeps that one.
 """
 
 from __future__ import annotations
@@ -42,7 +48,7 @@ class CellTransform:
     whatever that buffer holds, normalised, into a new flat array.
     """
 
-    def __init__(self, shape, periodic, threads: int = 1):
+    def __init__(self, shape, periodic, threads: int = 1, vertices: bool = False):
         px, py = periodic
         flags = ("FFTW_MEASURE",)
         self.real = pyfftw.empty_aligned(shape, dtype="float64")
@@ -50,15 +56,21 @@ class CellTransform:
         self.scale = 1.0
         buf = self.real
         cos_axes = [a for a, p in ((0, py), (1, px)) if not p]
+        self.weights = np.ones(shape)
         if cos_axes:
             mid = pyfftw.empty_aligned(shape, dtype="float64")
+            fwd, bwd = ("FFTW_REDFT00", "FFTW_REDFT00") if vertices else ("FFTW_REDFT10", "FFTW_REDFT01")
             self.stages.append((
-                pyfftw.FFTW(buf, mid, axes=cos_axes, direction=["FFTW_REDFT10"] * len(cos_axes),
-                            flags=flags, threads=threads),
-                pyfftw.FFTW(mid, buf, axes=cos_axes, direction=["FFTW_REDFT01"] * len(cos_axes),
-                            flags=flags, threads=threads)))
-            self.scale /= math.prod(2 * shape[a] for a in cos_axes)
+                pyfftw.FFTW(buf, mid, axes=cos_axes, direction=[fwd] * len(cos_axes), flags=flags, threads=threads),
+                pyfftw.FFTW(mid, buf, axes=cos_axes, direction=[bwd] * len(cos_axes), flags=flags, threads=threads)))
+            self.scale /= math.prod(2 * (shape[a] - vertices) for a in cos_axes)
             buf = mid
+            if vertices:
+                for a in cos_axes:
+                    ends = [slice(None)] * 2
+                    ends[a] = [0, -1]
+                    self.weights[tuple(ends)] *= 0.5
+        self.weights = (self.weights / self.weights.sum()).ravel()
         fft_axes = tuple(a for a, p in ((0, py), (1, px)) if p)
         if fft_axes:
             cshape = list(shape)
@@ -88,9 +100,10 @@ class CellTransform:
 
         Its k = 0 mode maps the mean of v to multiplier[0, 0] times it exactly; the
         transforms round that by ~1e-16 per call, the same way each time, which over
-        10^4 steps is a visible mass drift, so the mean is restored.
+        10^4 steps is a visible mass drift, so the mean (``weights``) is restored.
         """
+        mean = self.weights @ v.ravel()
         spec = self.forward(v)
         spec *= multiplier
         out = self.backward()
-        return out + (multiplier.flat[0].real * np.mean(v) - np.mean(out))
+        return out + (multiplier.flat[0].real * mean - self.weights @ out)

@@ -80,7 +80,8 @@ def test_fourier_modes_are_eigenvectors_with_the_lattice_symbol(element, mass):
 @pytest.mark.parametrize("boundary", list(BOUNDARIES))
 def test_laplacian_and_resolvent_are_the_assembled_fem_system(element, mass, boundary):
     """L = -Mm^-1 K and (Mm + a K + b K Mm^-1 K) x = Mm r, by dense algebra on the assembled matrices,
-    on and off the ladder of factorisations (and by FFT where both axes are periodic)."""
+    by the lattice transforms exactly (Q1; P1 lumped with a periodic axis; P1 consistent periodic) or as CG's
+    preconditioner (P1 otherwise)."""
     scene = fem_scene(size=(10.0, 8.0), boundary=BOUNDARIES[boundary], element=element, mass=mass)
     d = fem.discretize(scene)
     a = fem.assemble(fem.Layout.from_scene(scene))
@@ -93,10 +94,11 @@ def test_laplacian_and_resolvent_are_the_assembled_fem_system(element, mass, bou
         want = np.linalg.solve(Mm + alpha * K + beta * K @ np.linalg.solve(Mm, K), Mm @ r)
         assert np.max(np.abs(x - want)) < 1e-10 * np.max(np.abs(want))
         assert float(d.weights @ x) == pytest.approx(float(d.weights @ r), rel=1e-13, abs=1e-11)
-    if boundary == "periodic":
-        assert d.stats["resolvent"] == "fft"
+    exact = element == "Q1" or boundary == "periodic" or (mass == "lumped" and "periodic" in boundary)
+    if exact:
+        assert d.stats["resolvent"] == "fft" and d.stats["cg_iterations"] == 0
     else:
-        assert d.stats["factorisations"] >= 1 and d.stats["cg_iterations"] >= 1
+        assert d.stats["cg_iterations"] >= 1
 
 
 @pytest.mark.parametrize("element,mass", VARIANTS)

@@ -142,3 +142,12 @@ def test_initial_noise_is_the_seeds_lattice_and_the_same_field_everywhere():
     # fine cell centres (4i + 1.5) * 0.25 = i + 0.375 ... coincide with none; the spline is smooth:
     assert np.abs(fine - 0.4).max() < 1.5e-3
     assert abs(fine.mean() - 0.4) < 1e-4
+
+
+def test_a_step_budget_ends_the_run_as_failed_at_its_time():
+    sc = make_scene(initial={"c0": 0.4, "amplitude": 0.05, "seed": 1},
+                    time={"t_end": 50.0, "outputs": [1.0, 50.0], "max_steps": 7})
+    summary, fields = run.simulate(sc, "spectral")
+    assert summary["status"] == "failed" and "time.max_steps = 7" in summary["reason"]
+    assert summary["steps"] + summary["rejected_steps"] == 7
+    assert 0 < summary["t_fail"] < 50.0 and all(t <= summary["t_fail"] for t in summary["times"])

@@ -1,0 +1,119 @@
+"""Spinodal decomposition and coarsening (seed §3.1, Figs. 1-2): snapshots, Omega(t) with its
+power law, and eq. (27)'s epsilon of every method against a reference method, both Omega ways."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from sphch import metrics
+from sphch.scene import Key, _range
+
+from .. import figures
+from ..page import Figure, Page, Section, Table, quantities
+from .common import aligned, health_rows, health_table, label, max_epsilon, row, series, status_notes
+
+OPTIONS = {
+    "snapshots": Key(list, [0, 500, 1500, 3000, 6000], "snapshot times (the final state is added)", None),
+    "window": Key(list, [500, 30000], "fit window [t0, t1] of the coarsening exponent", None),
+    "reference": Key(str, "fd", "the method epsilon is measured against (seed eq. 27: fd)", None),
+    "theory": Key((int, float), -1 / 3, "the exponent drawn as a line (Lifshitz-Slyozov)", _range(-2, 2)),
+}
+OMEGAS = (("omega_canny", "Canny edges (seed)"), ("omega_contour", "c = 1/2 contour length"))
+
+
+def build(study, results) -> Page:
+    opts = study.options
+    window = tuple(float(v) for v in opts["window"])
+    runs = results.runs
+    rows, sections = [], []
+
+    png, data = figures.snapshot_grid([(label(r), r) for r in runs], [*opts["snapshots"], math.inf])
+    sections.append(Section("Snapshots", "The concentration of every run at the seed's Fig. 1 times and at the "
+                            "end, from one continuous initial field; dark is c = 1.",
+                            figures=(Figure("Snapshots", png, pd.DataFrame(data)),)))
+
+    fit_rows, figs = [], []
+    for name, title in OMEGAS:
+        ser, numbers = [], []
+        for r in runs:
+            t, om = series(r, name)
+            ser.append({"label": label(r), "x": t, "y": om})
+            numbers += [{"run": label(r), "t": a, name: b} for a, b in zip(t, om)]
+            fit = metrics.power_law(t, om, window)
+            q = name.replace("omega", "exponent")
+            half = (fit["ci_high"] - fit["ci_low"]) / 2
+            rows.append(row(q, fit["exponent"], r))
+            rows.append(row(q + "_ci", half, r))
+            fit_rows.append({"run": label(r), "Omega": title, "exponent": fit["exponent"], "ci_low": fit["ci_low"],
+                             "ci_high": fit["ci_high"], "points": fit["n_points"], "status": r.status_text()})
+        ref_line = _theory_line(ser, window, opts["theory"])
+        figs.append(Figure(f"Omega(t), {title}", figures.line_plot(
+            ser, xlabel="t", ylabel="Omega", logx=True, logy=True, lines=ref_line,
+            notes=status_notes(runs)), pd.DataFrame(numbers),
+            f"Fit window t in [{window[0]:g}, {window[1]:g}]; dashed: slope {opts['theory']:.3f}."))
+    sections.append(Section(
+        "Interface size and the coarsening exponent",
+        "Omega(t) both ways (DESIGN §3): the seed's Canny edge count times L0 on the L0 grid, and the "
+        "length of the c = 1/2 contour. The exponent is the least-squares slope of log Omega against log t "
+        "over the fit window, with its 95 % interval; theory (seed eq. 26) is -1/3.",
+        figures=tuple(figs), tables=(Table("Fitted exponents", pd.DataFrame(fit_rows)),)))
+
+    sections.append(_epsilon_section(runs, opts["reference"], window, rows))
+    rows += health_rows(runs)
+    sections.append(Section("Conservation and cost", "Mass drift is max |m(t) - m(0)| / m(0); energy rises "
+                            "count the output intervals over which the discrete energy grew.",
+                            tables=(Table("Per run", health_table(runs)),)))
+    return Page(tuple(sections), quantities(rows))
+
+
+def _theory_line(ser, window, slope) -> list[dict]:
+    """The theory slope through the geometric mean of the first run with data in the window."""
+    for s in ser:
+        t, y = np.asarray(s["x"]), np.asarray(s["y"])
+        keep = (t >= window[0]) & (t <= window[1]) & (y > 0)
+        if keep.sum() >= 2:
+            t0, y0 = math.exp(np.log(t[keep]).mean()), math.exp(np.log(y[keep]).mean())
+            x = np.array(window)
+            return [{"label": f"t^{slope:.3f}", "x": x, "y": y0 * (x / t0) ** slope, "style": "k--"}]
+    return []
+
+
+def _epsilon_section(runs, reference, window, rows) -> Section:
+    refs = [r for r in runs if r.method == reference]
+    ref = refs[0] if refs else None
+    figs, text = [], (f"epsilon(t) = (Omega - Omega_{reference})^2 / Omega_{reference}^2 (seed eq. 27) over the "
+                      f"fit window, for both Omega definitions; then the largest epsilon of every pair of runs.")
+    if ref is None or not ref.has_data:
+        why = "not in this study" if ref is None else ref.status_text()
+        text += f" The reference {reference} has no data ({why}), so there is no epsilon against it yet."
+        for r in runs:
+            if r is not ref:
+                for name, _ in OMEGAS:
+                    rows.append(row(name.replace("omega", "max_epsilon"), math.nan, r,
+                                    note=f"reference {reference}: {why}", pending=ref is None or ref.pending))
+    else:
+        for name, title in OMEGAS:
+            ser, numbers = [], []
+            for r in runs:
+                if r is ref:
+                    continue
+                t, a, b = aligned(r, ref, name, window)
+                eps = metrics.epsilon(a, b)
+                ser.append({"label": label(r), "x": t, "y": eps})
+                numbers += [{"run": label(r), "t": x, "epsilon": e} for x, e in zip(t, eps)]
+                rows.append(row(name.replace("omega", "max_epsilon"), max_epsilon(r, ref, name, window)
+                                if r.has_data else math.nan, r))
+            figs.append(Figure(f"epsilon(t) against {reference}, {title}", figures.line_plot(
+                ser, xlabel="t", ylabel="epsilon", logx=True, logy=True, notes=status_notes(runs)),
+                pd.DataFrame(numbers)))
+    pairs = []
+    with_data = [r for r in runs if r.has_data]
+    for i, a in enumerate(with_data):
+        for b in with_data[i + 1:]:
+            pairs.append({"run": label(a), "against": label(b),
+                          **{f"max eps ({t})": max_epsilon(a, b, n, window) for n, t in OMEGAS}})
+    return Section("Agreement between methods (seed eq. 27)", text, figures=tuple(figs),
+                   tables=(Table("Largest epsilon of every pair of runs", pd.DataFrame(pairs)),))

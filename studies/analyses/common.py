@@ -1,0 +1,103 @@
+"""What several analyses need: run labels, time series, quantity rows, status notes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sphch import metrics
+
+from ..results import Run
+
+BASE_LABELS = ("group", "method", "scene")
+
+
+def label(run: Run, omit: tuple[str, ...] = (), group: bool = False) -> str:
+    """The method and the sweep coordinates, e.g. 'sph disorder=0.05'; with ``group``, 'group: ...' first."""
+    parts = [f"{run.labels['group']}: {run.method}" if group else run.method]
+    parts += [f"{k.split('.')[-1]}={v}" for k, v in run.labels.items() if k not in BASE_LABELS + omit]
+    return " ".join(parts)
+
+
+def coords(run: Run) -> dict:
+    """The labels a quantity row carries: group, method and every sweep coordinate."""
+    return {k: v for k, v in run.labels.items() if k != "scene"}
+
+
+def series(run: Run, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(times, values) of a per-output series of a run's summary; empty if it has none."""
+    if not run.has_data:
+        return np.array([]), np.array([])
+    t = np.asarray(run.summary.get("times", []), dtype=float)
+    v = np.asarray(run.summary.get(name, []), dtype=float)
+    n = min(len(t), len(v))
+    return t[:n], v[:n]
+
+
+def aligned(a: Run, b: Run, name: str, window=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The times both runs have (within the window), with both runs' values there."""
+    ta, va = series(a, name)
+    tb, vb = series(b, name)
+    ia, ib = [], []
+    for i, t in enumerate(ta):
+        j = np.flatnonzero(np.isclose(tb, t, rtol=1e-9, atol=1e-12))
+        if j.size and (window is None or window[0] * (1 - 1e-12) <= t <= window[1] * (1 + 1e-12)):
+            ia.append(i)
+            ib.append(int(j[0]))
+    return ta[ia], va[ia], vb[ib]
+
+
+def max_epsilon(a: Run, ref: Run, name: str, window) -> float:
+    """max over the window of the seed's eq. (27) between two runs; NaN if they share no time."""
+    t, va, vr = aligned(a, ref, name, window)
+    eps = metrics.epsilon(va, vr)
+    eps = eps[np.isfinite(eps)]
+    return float(eps.max()) if eps.size else math.nan
+
+
+def row(quantity: str, value: float, run: Run | None = None, note: str = "", pending: bool = False,
+        **labels) -> dict:
+    """One quantity row; a run that is not ok lends its status as the note (and pending flag)."""
+    if run is not None:
+        labels = dict(coords(run), **labels)
+        if not run.ok:
+            note = note or run.status_text()
+            pending = pending or run.pending
+    return {"quantity": quantity, "value": float(value) if value is not None else math.nan,
+            "pending": pending, "note": note, **labels}
+
+
+def status_notes(runs: list[Run], omit: tuple[str, ...] = ()) -> list[str]:
+    """One line per run that is not ok: what a plot shows instead of NaNs."""
+    return [f"{label(r, omit)}: {r.status_text()}"[:110] for r in runs if not r.ok]
+
+
+def t_end(run: Run) -> float:
+    return float(run.scene["time"]["t_end"])
+
+
+def health_rows(runs: list[Run]) -> list[dict]:
+    """Conservation and stability of every simulation: mass drift, energy rises, extremes of c."""
+    out = []
+    for r in runs:
+        s = r.summary if r.has_data else {}
+        out.append(row("mass_drift", s.get("mass_drift", math.nan), r))
+        out.append(row("energy_increases", s.get("energy_increases", math.nan), r))
+        out.append(row("c_min", min(s.get("c_min") or [math.nan]), r))
+        out.append(row("c_max", max(s.get("c_max") or [math.nan]), r))
+    return out
+
+
+def health_table(runs: list[Run], omit: tuple[str, ...] = ()):
+    """The same per run, with steps, wall time and status, as a table."""
+    import pandas as pd
+
+    rows = []
+    for r in runs:
+        s = r.summary
+        rows.append({"run": label(r, omit), "status": r.status_text(), "c_min": min(s.get("c_min") or [math.nan]),
+                     "c_max": max(s.get("c_max") or [math.nan]), "mass_drift": s.get("mass_drift", math.nan),
+                     "energy_increases": s.get("energy_increases", math.nan), "steps": s.get("steps"),
+                     "rejected": s.get("rejected_steps"), "wall_time_s": s.get("wall_time_s", math.nan)})
+    return pd.DataFrame(rows)

@@ -1,0 +1,101 @@
+"""Droplets on a wall (seed §3.2, Fig. 4): the contact angle measured from the equilibrium c = 1/2
+contour (``sphch.wetting.contact_angle``) against the prescribed one, per wall law and method."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from sphch import wetting
+from sphch.scene import Key, _range
+
+from .. import figures
+from ..page import Figure, Page, Section, Table, quantities
+from .common import health_rows, health_table, row
+
+OPTIONS = {
+    "side": Key(str, "bottom", "the wall the droplet sits on", None),
+    "exclude": Key((int, float), wetting.DEFAULT_EXCLUDE, "contour points nearer the wall than this are not "
+                   "fitted (sphch.wetting)", _range(0, None)),
+}
+
+
+def measure(run, side: str, exclude: float) -> tuple[float, str]:
+    """Mean measured angle over the droplet's contact points, or NaN and why there is none."""
+    if not run.has_data or "c" not in run.arrays or len(run.arrays["c"]) == 0:
+        return math.nan, run.status_text()
+    sc = run.scene
+    per = (sc["domain"]["boundary"]["left"] == "periodic", sc["domain"]["boundary"]["bottom"] == "periodic")
+    try:
+        angles = wetting.contact_angle(run.arrays["c"][-1], sc["output"]["sample_spacing"], per, side,
+                                       exclude=exclude)
+    except ValueError as exc:
+        return math.nan, f"not measurable: {exc}"
+    if not angles:
+        return math.nan, "no contact line on the wall (the droplet spread into a film or left the wall)"
+    return float(np.mean(angles)), ""
+
+
+def build(study, results) -> Page:
+    opts = study.options
+    runs = results.runs
+    rows, table = [], []
+    for r in runs:
+        alpha, law = r.scene["wall"]["contact_angle"], r.scene["wall"]["law"]
+        got, why = measure(r, opts["side"], opts["exclude"])
+        table.append({"method": r.method, "law": law, "prescribed": alpha, "measured": got,
+                      "error": got - alpha, "note": why or r.status_text()})
+        interior = 0 < alpha < 180
+        if interior:
+            rows.append(row("abs_angle_error", abs(got - alpha), r, note=why, law=law))
+        elif not r.has_data:
+            rows.append(row("abs_angle_error", math.nan, r, law=law))
+    df = pd.DataFrame(table)
+    methods = list(dict.fromkeys(r.method for r in runs))
+    laws = list(dict.fromkeys(r.scene["wall"]["law"] for r in runs))
+    alphas = sorted({r.scene["wall"]["contact_angle"] for r in runs})
+    series = []
+    for m in methods:
+        for law in laws:
+            sub = df[(df.method == m) & (df.law == law)].sort_values("prescribed")
+            series.append({"label": f"{m}, {law} law", "x": sub.prescribed, "y": sub.measured})
+    plot = figures.line_plot(series, xlabel="prescribed angle (deg)", ylabel="measured angle (deg)",
+                             lines=[{"label": "measured = prescribed", "x": [0, 180], "y": [0, 180], "style": "k:"}],
+                             notes=[f"{t.method}, {t.law}, {t.prescribed:g}: {t.note}"[:100]
+                                    for t in df.itertuples() if t.note and t.note != "ok"][:12])
+    png, data = _droplets(runs, methods, laws, alphas)
+    text = ("A square of c = 0.99 in c = 0.01 resting on the bottom wall relaxes to a droplet. The angle is "
+            "measured through the c = 1 phase by fitting a circle to the c = 1/2 contour away from the wall's "
+            "diffuse layer (sphch.wetting). The cubic law gives Young's angle exactly when its sigma is the "
+            "model's own interface tension; the paper law (seed eq. 25, gamma = 0.5) is phenomenological. "
+            "At 0 and 180 degrees there is no contact line to measure: the droplet wets the wall as a film, "
+            "or leaves it.")
+    rows += health_rows(runs)
+    return Page((
+        Section("Measured against prescribed angle", text,
+                figures=(Figure("Measured contact angle", plot, df),
+                         Figure("Equilibrium droplets", png, pd.DataFrame(data))),
+                tables=(Table("Angles", df),)),
+        Section("Conservation and cost", "", tables=(Table("Per run", health_table(runs)),)),
+    ), quantities(rows))
+
+
+def _droplets(runs, methods, laws, alphas):
+    keys = [(m, law) for m in methods for law in laws]
+    fig, axes = figures.plt.subplots(len(keys), len(alphas), figsize=(1.6 * len(alphas), 1.6 * len(keys)),
+                                     squeeze=False)
+    data = []
+    for r in runs:
+        alpha, law = r.scene["wall"]["contact_angle"], r.scene["wall"]["law"]
+        i, j = keys.index((r.method, law)), alphas.index(alpha)
+        ax = axes[i, j]
+        figures.final_field(ax, r)
+        if i == 0:
+            ax.set_title(f"alpha = {alpha:g}", fontsize=7)
+        if j == 0:
+            ax.set_ylabel(f"{r.method}\n{law}", fontsize=7)
+        data.append({"method": r.method, "law": law, "alpha": alpha, "status": r.status_text()})
+    fig.tight_layout()
+    return figures.png(fig), data

@@ -1,0 +1,183 @@
+"""Operator convergence (DESIGN §3): Laplacian, biharmonic and a solved problem on sin sin, against
+resolution, support ratio and disorder, with observed orders by fit and pairwise.
+
+Groups the spec is expected to have (any may be missing): ``n`` (SPH on the regular lattice at
+a fixed support ratio, swept over ``domain.spacing``), ``support`` (SPH swept over
+``sph.support_radius``), ``disorder`` (SPH swept over spacing, ``sph.disorder`` and
+``sph.seed``) and ``grid`` (the grid methods swept over spacing).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from sphch.scene import Key, _one_of, _range
+
+from .. import figures
+from ..page import Figure, Page, Section, Table, quantities
+from .common import row
+
+OPERATORS = ("laplacian", "biharmonic", "solution")
+OPTIONS = {
+    "norm": Key(str, "rms", "error norm of the figures and orders: 'rms' or 'max'", _one_of("rms", "max")),
+    "asymptotic_tol": Key((int, float), 0.1, "the last two pairwise orders agree within this fraction: "
+                          "the asymptotic range is reached", _range(0, 1)),
+    "floor": Key((int, float), 1e-11, "errors below this are round-off; they give no order", _range(0, None)),
+}
+
+
+def orders(h, e, tol: float, floor: float) -> dict:
+    """Observed order p of e ~ h^p: least-squares over all points, pairwise, and the asymptotic flag."""
+    h, e = np.asarray(h, dtype=float), np.asarray(e, dtype=float)
+    keep = np.isfinite(e) & (e > floor)
+    h, e = h[keep], e[keep]
+    order = np.argsort(-h)
+    h, e = h[order], e[order]
+    out = {"points": len(h), "fit": math.nan, "pairwise": [], "last": math.nan, "asymptotic": False}
+    if len(h) >= 2:
+        out["fit"] = float(stats.linregress(np.log(h), np.log(e)).slope)
+        out["pairwise"] = [float(math.log(e[i] / e[i + 1]) / math.log(h[i] / h[i + 1])) for i in range(len(h) - 1)]
+        out["last"] = out["pairwise"][-1]
+    if len(out["pairwise"]) >= 2:
+        a, b = out["pairwise"][-2:]
+        out["asymptotic"] = bool(abs(a - b) <= tol * max(abs(b), 1e-12))
+    return out
+
+
+def _err(run, op: str, norm: str) -> float:
+    return run.summary.get("errors", {}).get(f"{op}_{norm}", math.nan) if run.ok else math.nan
+
+
+def _n(run) -> float:
+    return run.scene["domain"]["size"][0] / run.scene["domain"]["spacing"]
+
+
+def build(study, results) -> Page:
+    opts = study.options
+    norm, tol, floor = opts["norm"], opts["asymptotic_tol"], opts["floor"]
+    rows, sections, order_table = [], [], []
+    by_method = _resolution_runs(results)
+
+    figs = []
+    for op in OPERATORS:
+        ser, data = [], []
+        for name, runs in by_method.items():
+            runs = sorted(runs, key=_n)
+            hs = [r.scene["domain"]["spacing"] for r in runs]
+            es = [_err(r, op, norm) for r in runs]
+            ser.append({"label": name, "x": [_n(r) for r in runs], "y": es})
+            data += [{"run": name, "N": _n(r), "spacing": h, "error": e, "status": r.status_text()}
+                     for r, h, e in zip(runs, hs, es)]
+            o = orders(hs, es, tol, floor)
+            order_table.append({"operator": op, "run": name, "fit order": o["fit"],
+                                "pairwise": ", ".join(f"{p:.2f}" for p in o["pairwise"]),
+                                "asymptotic": o["asymptotic"], "points": o["points"]})
+            ref = runs[0] if runs else None
+            pending = bool(runs) and all(r.pending for r in runs)
+            note = "" if o["points"] >= 2 else _why_no_order(runs, floor)
+            labels = {"method": ref.method if ref else name, "group": ref.labels["group"] if ref else ""}
+            rows.append(row(f"order_{op}", o["fit"], None, note=note, pending=pending, **labels))
+            finite = [e for e in es if math.isfinite(e)]
+            rows.append(row(f"max_error_{op}", max(finite) if finite else math.nan, None,
+                            note="" if finite else _why_no_order(runs, floor), pending=pending, **labels))
+        figs.append(Figure(f"{op} error against N", figures.line_plot(
+            ser, xlabel="nodes per side N", ylabel=f"relative {norm} error", logx=True, logy=True,
+            lines=_slopes(ser)), pd.DataFrame(data)))
+    sections.append(Section(
+        "Against resolution", f"Relative {norm} error of each operator on u = sin(2 pi x/L) sin(2 pi y/L), L = "
+        "fixed, N nodes per side; SPH at a fixed support radius in units of the spacing. The solved problem is "
+        "(I + tau lap^2) x = (1 + tau k^4) u with tau = 1/k^4 through the method's own resolvent.",
+        figures=tuple(figs),
+        tables=(Table("Observed orders (e ~ h^p)", pd.DataFrame(order_table),
+                      f"Fit: least squares over every point above {floor:g}; pairwise: between neighbours, "
+                      f"coarse to fine; asymptotic: the last two pairwise orders agree within {tol:.0%}."),)))
+
+    support = sorted(results.select(group="support"), key=lambda r: r.labels["sph.support_radius"])
+    if support:
+        ser = [{"label": op, "x": [r.labels["sph.support_radius"] for r in support],
+                "y": [_err(r, op, norm) for r in support]} for op in OPERATORS]
+        data = [{"support_radius": r.labels["sph.support_radius"], "N": _n(r),
+                 **{op: _err(r, op, norm) for op in OPERATORS}, "status": r.status_text()} for r in support]
+        sections.append(Section("Against support ratio", "SPH on the regular lattice at one N, the kernel support "
+                                "radius in units of the spacing swept (the seed uses 3.1).",
+                                figures=(Figure("SPH error against support radius", figures.line_plot(
+                                    ser, xlabel="support radius / spacing", ylabel=f"relative {norm} error",
+                                    logy=True), pd.DataFrame(data)),)))
+
+    sections.append(_disorder_section(results, norm, tol, floor, rows))
+    return Page(tuple(sections), quantities(rows))
+
+
+def _resolution_runs(results) -> dict:
+    out = {}
+    for r in results.select(group="n") + results.select(group="grid"):
+        out.setdefault(r.method if r.labels["group"] == "grid" else f"{r.method} regular", []).append(r)
+    return out
+
+
+def _why_no_order(runs, floor) -> str:
+    bad = [r.status_text() for r in runs if not r.ok]
+    if bad:
+        return bad[0]
+    return f"fewer than two errors above the round-off floor {floor:g}"
+
+
+def _slopes(ser) -> list[dict]:
+    """Reference slopes N^-2 and N^-4 through the first point of the first series."""
+    for s in ser:
+        x, y = np.asarray(s["x"], dtype=float), np.asarray(s["y"], dtype=float)
+        ok = np.isfinite(y) & (y > 0)
+        if ok.any():
+            x0, y0 = x[ok][0], y[ok][0]
+            xs = np.array([x.min(), x.max()])
+            return [{"label": "N^-2", "x": xs, "y": y0 * (xs / x0) ** -2, "style": "k:"},
+                    {"label": "N^-4", "x": xs, "y": y0 * (xs / x0) ** -4, "style": "k-."}]
+    return []
+
+
+def _disorder_section(results, norm, tol, floor, rows) -> Section:
+    runs = results.select(group="disorder") + [r for r in results.select(group="n")]
+    levels = sorted({r.scene["sph"]["disorder"] for r in runs})
+    figs, table = [], []
+    for op in ("laplacian", "biharmonic"):
+        ser, data = [], []
+        for d in levels:
+            at = [r for r in runs if r.scene["sph"]["disorder"] == d]
+            ns = sorted({_n(r) for r in at})
+            mean, lo, hi = [], [], []
+            for n in ns:
+                es = np.array([_err(r, op, norm) for r in at if _n(r) == n])
+                es = es[np.isfinite(es)]
+                m, half = _mean_ci(es)
+                mean.append(m)
+                lo.append(m - half)
+                hi.append(m + half)
+                data.append({"disorder": d, "N": n, "seeds": len(es), "mean error": m, "ci95 half-width": half})
+            ser.append({"label": f"disorder {d:g}", "x": ns, "y": mean, "band": (lo, hi)})
+            spacing = [at[0].scene["domain"]["size"][0] / n for n in ns] if at else []
+            o = orders(spacing, mean, tol, floor)
+            table.append({"operator": op, "disorder": d, "fit order": o["fit"],
+                          "pairwise": ", ".join(f"{p:.2f}" for p in o["pairwise"]), "asymptotic": o["asymptotic"]})
+            pending = bool(at) and all(r.pending for r in at)
+            note = "" if o["points"] >= 2 else _why_no_order(at, floor)
+            rows.append(row(f"order_{op}_disordered", o["fit"], None, note=note, pending=pending, method="sph",
+                            **{"sph.disorder": d}))
+        figs.append(Figure(f"SPH {op} error against N, by disorder", figures.line_plot(
+            ser, xlabel="particles per side N", ylabel=f"relative {norm} error", logx=True, logy=True),
+            pd.DataFrame(data), "Mean over seeds, band: 95 % interval of the mean (Student t)."))
+    return Section("Against particle disorder", "Each particle displaced uniformly by up to +-d L0 per axis, "
+                   "several seeds per level; the seed's eq. (17) predicts an error that stops decreasing.",
+                   figures=tuple(figs), tables=(Table("Observed orders by disorder", pd.DataFrame(table)),))
+
+
+def _mean_ci(values: np.ndarray) -> tuple[float, float]:
+    if values.size == 0:
+        return math.nan, math.nan
+    if values.size == 1:
+        return float(values[0]), 0.0
+    half = stats.t.ppf(0.975, values.size - 1) * values.std(ddof=1) / math.sqrt(values.size)
+    return float(values.mean()), float(half)

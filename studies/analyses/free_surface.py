@@ -1,0 +1,110 @@
+"""Free surfaces (seed §3.2, Fig. 3, eqs. 29-30): snapshots, and which equilibrium shape each
+method reaches across the initial composition c0, against the seed's prediction of layers for
+1/(4 pi) < c0 < 1 - 1/(4 pi)."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from sphch import metrics
+from sphch.scene import Key
+
+from .. import figures
+from ..page import Figure, Page, Section, Table, quantities
+from .common import health_rows, health_table, label, row
+
+OPTIONS = {
+    "snapshots": Key(list, [0, 15, 50, 150, 500], "snapshot times of the 'snapshots' group (the end is added)",
+                     None),
+    "thresholds": Key(list, [1 / (4 * math.pi), 1 - 1 / (4 * math.pi)],
+                      "c0 between which the seed's eq. (30) predicts layers", None),
+    "reference": Key(str, "fd", "the method whose shapes the others are compared with", None),
+}
+SHAPES = ("layers", "disc", "other", "uniform")
+
+
+def predicted(c0: float, thresholds) -> str:
+    return "layers" if thresholds[0] < c0 < thresholds[1] else "disc"
+
+
+def final_shape(run) -> str | None:
+    if not run.has_data or "c" not in run.arrays or len(run.arrays["c"]) == 0:
+        return None
+    sc = run.scene
+    per = (sc["domain"]["boundary"]["left"] == "periodic", sc["domain"]["boundary"]["bottom"] == "periodic")
+    return metrics.interface_shape(run.arrays["c"][-1], sc["output"]["sample_spacing"], per)
+
+
+def build(study, results) -> Page:
+    opts = study.options
+    rows, sections = [], []
+    snaps = results.select(group="snapshots")
+    if snaps:
+        png, data = figures.snapshot_grid([(label(r), r) for r in snaps], [*opts["snapshots"], math.inf])
+        sections.append(Section("Snapshots (Fig. 3)", "c0 = 0.4 with free surfaces on every side, every method "
+                                "from the same initial field; dark is c = 1.",
+                                figures=(Figure("Snapshots", png, pd.DataFrame(data)),)))
+    sweep = [r for r in results.runs if "initial.c0" in r.labels]
+    if sweep:
+        sections.append(_shape_section(sweep, opts, rows))
+    every = snaps + sweep
+    rows += health_rows(every)
+    sections.append(Section("Conservation and cost", "", tables=(Table("Per run", health_table(every)),)))
+    return Page(tuple(sections), quantities(rows))
+
+
+def _shape_section(sweep, opts, rows) -> Section:
+    thr = opts["thresholds"]
+    methods = list(dict.fromkeys(r.method for r in sweep))
+    c0s = sorted({r.labels["initial.c0"] for r in sweep})
+    table, shape_of = [], {}
+    for r in sweep:
+        c0 = r.labels["initial.c0"]
+        shape = final_shape(r)
+        shape_of[(r.method, c0)] = shape
+        expect = predicted(c0, thr)
+        table.append({"method": r.method, "c0": c0, "predicted (eq. 30)": expect,
+                      "final shape": shape or r.status_text(), "t_end": r.scene["time"]["t_end"]})
+        rows.append(row("matches_prediction", math.nan if shape is None else float(shape == expect), r))
+        if abs(c0 - 0.4) < 1e-12:
+            rows.append(row("layers_at_0.4", math.nan if shape is None else float(shape == "layers"), r))
+    ref = opts["reference"]
+    for m in methods:
+        if m == ref:
+            continue
+        both = [(shape_of.get((m, c)), shape_of.get((ref, c))) for c in c0s]
+        compared = [(a, b) for a, b in both if a is not None and b is not None]
+        value = float(sum(a != b for a, b in compared)) if compared else math.nan
+        note = "" if compared else f"no c0 where both {m} and {ref} have a final field"
+        pending = not compared and any(r.pending for r in sweep if r.method in (m, ref))
+        rows.append(row("shape_disagreements", value, None, note=note, pending=pending, method=m, against=ref))
+    finals = sorted(sweep, key=lambda r: (methods.index(r.method), r.labels["initial.c0"]))
+    png, data = _final_grid(finals, methods, c0s)
+    text = ("The final field of every run of the c0 sweep, its shape by the c = 1/2 contour (layers: every "
+            "contour joins opposite sides; disc: one contour that does not; uniform: no contour), and the "
+            f"seed's prediction: layers for {thr[0]:.4f} < c0 < {thr[1]:.4f}. Outside the spinodal "
+            "(0.1192 < c0 < 0.8808 for the paper's free energy) a +-5e-4 fluctuation does not decompose at all, "
+            "so those runs stay uniform: the seed's criterion compares equilibria, not whether one is reached.")
+    return Section("Equilibrium shape against c0 (eqs. 29-30)", text,
+                   figures=(Figure("Final fields across c0", png, pd.DataFrame(data)),),
+                   tables=(Table("Shape per method and c0", pd.DataFrame(table)),))
+
+
+def _final_grid(runs, methods, c0s):
+    fig, axes = figures.plt.subplots(len(methods), len(c0s), figsize=(1.5 * len(c0s), 1.6 * len(methods)),
+                                     squeeze=False)
+    data = []
+    for r in runs:
+        i, j = methods.index(r.method), c0s.index(r.labels["initial.c0"])
+        ax = axes[i, j]
+        shape = final_shape(r)
+        figures.final_field(ax, r, shape)
+        if i == 0:
+            ax.set_title(f"c0 = {r.labels['initial.c0']:g}", fontsize=7)
+        if j == 0:
+            ax.set_ylabel(r.method, fontsize=8)
+        data.append({"method": r.method, "c0": r.labels["initial.c0"], "shape": shape or r.status_text()})
+    fig.tight_layout()
+    return figures.png(fig), data

@@ -1,0 +1,156 @@
+"""Numerical stability (issue 6): the largest stable dt against spacing and its prediction, the
+hard cases each method survives or fails detectably, and the cost of the safeguards.
+
+Groups: ``limit`` (task ``largest_stable_dt``), the hard cases (simulations; each group one
+case, every method, swept over its hard parameter), and the safeguard groups named in the
+``safeguards`` option (a switch swept on and off).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from sphch import scene as scenes
+from sphch.scene import Key
+from sphch.thermo import FreeEnergy
+
+from .. import figures
+from ..page import Figure, Page, Section, Table, quantities
+from .common import BASE_LABELS, label, max_epsilon, row, series, status_notes
+
+OPTIONS = {
+    "reference": Key(str, "fd", "the method each hard case's Omega(t) is compared with", None),
+    "safeguards": Key(list, [], "groups that switch a safeguard on and off", None),
+    "window_fraction": Key((int, float), 1 / 60, "epsilon against the reference over t in [f t_end, t_end]",
+                           None),
+}
+
+
+def separation_time(scene: dict) -> float:
+    """Linear theory: time for the fastest mode to grow from the noise amplitude to 0.5 (inf if stable).
+
+    sigma_max = M f0''(c0)^2 / (4 kappa) for f0''(c0) < 0 (DESIGN §1); the noise puts an amplitude of
+    at most ``initial.amplitude`` in that mode, so this is a lower bound on the true time.
+    """
+    ini = scene["initial"]
+    if ini["kind"] != "noise":
+        return math.inf
+    fe = FreeEnergy.from_scene(scenes.validate(scene, "<study>"))
+    g = float(fe.d2f0(ini["c0"]))
+    if g >= 0 or ini["amplitude"] <= 0:
+        return math.inf
+    return math.log(0.5 / ini["amplitude"]) / (fe.M * g * g / (4 * fe.kappa))
+
+
+def _point(run) -> tuple:
+    return tuple(sorted((k, v) for k, v in run.labels.items() if k not in BASE_LABELS))
+
+
+def build(study, results) -> Page:
+    opts = study.options
+    rows, sections = [], []
+    limit = results.select(group="limit")
+    if limit:
+        sections.append(_limit_section(limit, rows))
+    skip = {"limit", *opts["safeguards"]}
+    groups = list(dict.fromkeys(r.labels["group"] for r in results.runs if r.labels["group"] not in skip))
+    if groups:
+        sections.append(_hard_section(results, groups, opts, rows))
+    guards = [g for g in opts["safeguards"] if results.select(group=g)]
+    if guards:
+        sections.append(_safeguard_section(results, guards))
+    return Page(tuple(sections), quantities(rows))
+
+
+def _limit_section(runs, rows) -> Section:
+    table, ser, pred = [], {}, {}
+    for r in runs:
+        s = r.summary
+        scheme = r.scene["time"]["scheme"]
+        h = r.scene["domain"]["spacing"]
+        table.append({"method": r.method, "scheme": scheme, "spacing": h, "predicted (sphch info)":
+                      s.get("predicted_dt", math.nan), "largest stable": s.get("dt_stable", math.nan),
+                      "smallest unstable": s.get("dt_unstable", math.nan), "stable / predicted": s.get("ratio"),
+                      "verdict": s.get("verdict", r.status_text()), "trials": len(s.get("trials", []))})
+        ser.setdefault(f"{r.method}, {scheme}", []).append((h, s.get("dt_stable", math.nan)))
+        if r.ok:
+            pred.setdefault(r.method, []).append((h, s["predicted_dt"]))
+        if scheme == "explicit-euler":
+            rows.append(row("dt_ratio", s.get("ratio", math.nan), r))
+        else:
+            rows.append(row("stable_at_every_step_tried", float(s.get("verdict") == "stable at every step tried")
+                            if r.ok else math.nan, r))
+    series_ = [{"label": k, "x": [p[0] for p in sorted(v)], "y": [p[1] for p in sorted(v)]} for k, v in ser.items()]
+    lines = [{"label": f"{m} predicted", "x": [p[0] for p in sorted(v)], "y": [p[1] for p in sorted(v)],
+              "style": "--"} for m, v in pred.items()]
+    df = pd.DataFrame(table)
+    text = ("Each point is a bisection: fixed-step runs from a uniform bulk phase (c0 at the binodal, where every "
+            "mode decays physically), stable if they end ok without the spread of c growing. Explicit Euler is "
+            "bisected on dt to 1 %; the semi-implicit schemes on their own step ladder 2^(k/4). Dashed: the "
+            "explicit limit `sphch info` predicts, 2 / (M lam (kappa lam + max f0'')) with lam the method's "
+            "lap_bound. 'stable at every step tried' means no limit up to the top of the search.")
+    return Section("Largest stable time step", text, figures=(Figure("Largest stable dt against spacing",
+                   figures.line_plot(series_, xlabel="spacing", ylabel="dt", logx=True, logy=True, lines=lines,
+                                     notes=status_notes(runs)), df),),
+                   tables=(Table("Bisection results", df),))
+
+
+def _hard_section(results, groups, opts, rows) -> Section:
+    table, figs = [], []
+    for g in groups:
+        runs = results.select(group=g)
+        refs = {_point(r): r for r in runs if r.method == opts["reference"]}
+        ser = []
+        for r in runs:
+            s = r.summary if r.has_data else {}
+            ref = refs.get(_point(r))
+            window = (opts["window_fraction"] * r.scene["time"]["t_end"], r.scene["time"]["t_end"])
+            eps = max_epsilon(r, ref, "omega_contour", window) if ref is not None and ref is not r \
+                and ref.has_data and r.has_data else math.nan
+            c_lo, c_hi = min(s.get("c_min") or [math.nan]), max(s.get("c_max") or [math.nan])
+            silent = r.ok and not (0 < c_lo and c_hi < 1 and all(math.isfinite(e) for e in s.get("energy", [])))
+            t_sep = separation_time(r.scene)
+            spread = (s["c_max"][-1] - s["c_min"][-1]) if s.get("c_max") else math.nan
+            lagging = r.ok and r.scene["time"]["t_end"] > 5 * t_sep and spread < 0.5
+            rows.append(row("survived", float(r.ok) if not r.pending else math.nan, r))
+            rows.append(row("silent_failure", float(silent) if r.has_data else (math.nan if r.pending else 0.0), r))
+            rows.append(row("lagging_dynamics", float(lagging) if r.has_data else (math.nan if r.pending else 0.0), r))
+            if r.ok:
+                rows.append(row("mass_drift", s.get("mass_drift", math.nan), r))
+            table.append({"case": g, "run": label(r), "status": r.status_text(), "c_min": c_lo, "c_max": c_hi,
+                          "spread at end": spread, "t_sep (linear theory)": t_sep,
+                          "lagging": "yes" if lagging else "",
+                          "energy rises": s.get("energy_increases"), "mass drift": s.get("mass_drift"),
+                          f"max eps vs {opts['reference']}": eps, "steps": s.get("steps"),
+                          "rejected": s.get("rejected_steps"), "wall_time_s": r.summary.get("wall_time_s")})
+            t, om = series(r, "omega_contour")
+            ser.append({"label": label(r), "x": t, "y": om})
+        figs.append(Figure(f"{g}: Omega(t)", figures.line_plot(ser, xlabel="t", ylabel="Omega (contour)",
+                                                               logx=True, logy=True, notes=status_notes(runs)),
+                           pd.DataFrame([x for x in table if x["case"] == g])))
+    text = ("Each case runs every method that supports it. A method may fail, but detectably: status diverged "
+            "(with the time) or failed (with the reason), never an ok run with c outside (0, 1) or a "
+            "non-finite energy (counted as a silent failure). A run is 'lagging' when it ended ok, more than "
+            "five times the linear-theory separation time t_sep = ln(0.5/amplitude) 4 kappa / (M f0''(c0)^2) "
+            "had passed, and max c - min c was still below 0.5: the scheme strode over the instability "
+            "instead of following it. Safeguards in the shared schemes: a trial step "
+            "that leaves (0, 1) or raises the energy is rejected and retried at a quarter of the step; below "
+            "time.dt_min the run ends as diverged. Nothing clips c inside the log.")
+    return Section("Hard cases", text, figures=tuple(figs), tables=(Table("Hard cases", pd.DataFrame(table)),))
+
+
+def _safeguard_section(results, guards) -> Section:
+    tables = []
+    for g in guards:
+        runs = results.select(group=g)
+        df = pd.DataFrame([{"run": label(r), "status": r.status_text(),
+                            "wall_time_s": r.summary.get("wall_time_s"), "steps": r.summary.get("steps"),
+                            "rejected": r.summary.get("rejected_steps"),
+                            "energy rises": r.summary.get("energy_increases"),
+                            "c_min": min(r.summary.get("c_min") or [np.nan])} for r in runs])
+        tables.append(Table(g, df))
+    return Section("Safeguards and their cost", "The same run with a safeguard switched on and off: its cost "
+                   "in wall time, steps and rejected steps, and what it prevents.", tables=tuple(tables))

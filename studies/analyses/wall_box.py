@@ -1,0 +1,48 @@
+"""Phase separation in a box of wetting walls (seed Fig. 5): snapshots, and how completely the
+walls are wetted by the c = 1 phase at the end (alpha = 0: a film of component 2 on every wall)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from sphch.scene import Key
+
+from .. import figures
+from ..page import Figure, Page, Section, Table, quantities
+from .common import health_rows, health_table, label, row
+
+OPTIONS = {
+    "snapshots": Key(list, [0, 50, 200, 400, 1000], "snapshot times (the end is added)", None),
+}
+
+
+def wall_concentration(c: np.ndarray) -> float:
+    """Mean c over the ring of sample cells next to the four walls."""
+    ring = np.ones_like(c, dtype=bool)
+    ring[1:-1, 1:-1] = False
+    return float(c[ring].mean())
+
+
+def build(study, results) -> Page:
+    runs = results.runs
+    png, data = figures.snapshot_grid([(label(r), r) for r in runs], [*study.options["snapshots"], math.inf])
+    rows, table = [], []
+    for r in runs:
+        c = r.arrays.get("c") if r.has_data else None
+        value = wall_concentration(c[-1]) if c is not None and len(c) else math.nan
+        alpha = r.scene["wall"].get("contact_angle", math.nan)
+        rows.append(row("wall_c_mean", value, r))
+        table.append({"run": label(r), "contact angle": alpha, "mean c next to the walls (end)": value,
+                      "status": r.status_text()})
+    rows += health_rows(runs)
+    text = ("c0 = 0.4 with the +-5e-4 fluctuation in a box whose four walls prescribe the contact angle. At "
+            "alpha = 0 the seed reports every wall wetted by component 2 (c = 1) at equilibrium, with the c = 0 "
+            "phase as a centred disc; the table gives the mean c on the cells next to the walls at the end.")
+    return Page((
+        Section("Snapshots (Fig. 5)", text, figures=(Figure("Snapshots", png, pd.DataFrame(data)),),
+                tables=(Table("Wetting of the walls", pd.DataFrame(table)),)),
+        Section("Conservation and cost", "", tables=(Table("Per run", health_table(runs)),)),
+    ), quantities(rows))

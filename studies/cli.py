@@ -1,0 +1,96 @@
+"""``sphch study``, ``sphch study-all`` and ``sphch check``: registered as plugin commands of ``sphch``.
+
+Imports of the runner, pandas and dask happen inside the commands, so ``sphch run``
+does not pay for them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from .spec import SpecError
+
+
+def _workers(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--workers {text!r}: allowed is a whole number >= 1")
+    return n
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="reports", help="report folder (default: reports)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler to use instead of a local cluster")
+    p.add_argument("--workers", type=_workers, help="local cluster size (default: one per CPU, 1 thread each)")
+    p.add_argument("--reduced", action="store_true", help="the specs' reduced variants (what `make test` runs)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def cmd_study(args) -> int:
+    from . import build, spec
+
+    studies = [spec.load(s, reduced=args.reduced) for s in args.specs]
+    _check_distinct(studies)
+    build.run(studies, Path(args.out), scheduler=args.scheduler, workers=args.workers,
+              progress=not args.no_progress)
+    return 0
+
+
+def cmd_study_all(args) -> int:
+    from . import spec
+
+    args.specs = [str(p) for p in spec.shipped()]
+    return cmd_study(args)
+
+
+def _check_distinct(studies) -> None:
+    names = [s.name for s in studies]
+    for n in names:
+        if names.count(n) > 1:
+            raise SpecError(f"study.name = {n!r}: two specs of this call have it; allowed are distinct names")
+
+
+def cmd_check(args) -> int:
+    """Exit 1 if a gate of any study under DIR failed; print every gate."""
+    root = Path(args.dir)
+    files = [root / "gates.json"] if (root / "gates.json").exists() else sorted(root.glob("*/gates.json"))
+    if not files:
+        raise SpecError(f"check {root}: no study results here (expected DIR/NAME/gates.json, written by "
+                        f"`sphch study`)")
+    failed = 0
+    for f in files:
+        try:
+            gates = json.loads(f.read_text())
+        except (OSError, ValueError) as exc:
+            print(f"{f.parent.name}: unreadable {f.name} ({exc}): counted as a failure")
+            failed += 1
+            continue
+        for g in gates:
+            failed += g["status"] == "fail"
+            value = "—" if g["value"] is None or (isinstance(g["value"], float) and math.isnan(g["value"])) \
+                else f"{g['value']:.4g}"
+            print(f"{g['status']:>7s}  {f.parent.name}: {g['name']} = {value} ({g.get('bound_text', '')})"
+                  f"{'  [' + g['note'] + ']' if g['note'] else ''}")
+    print(f"{failed} gate(s) failed" if failed else "all gates passed or pending")
+    return 1 if failed else 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("study", help="run study specs and write their report pages")
+    p.add_argument("specs", nargs="+", metavar="SPEC", help="a spec file, or the name of a shipped spec")
+    _common(p)
+    p.set_defaults(func=cmd_study)
+
+    p = subparsers.add_parser("study-all", help="every shipped study, and reports/index.html")
+    _common(p)
+    p.set_defaults(func=cmd_study_all)
+
+    p = subparsers.add_parser("check", help="exit 1 if a gate failed in a report folder")
+    p.add_argument("dir", help="report folder (or one study's folder)")
+    p.set_defaults(func=cmd_check)

@@ -1,0 +1,64 @@
+"""Expectations of a spec evaluated on the quantities its analysis computed.
+
+A gate selects the rows of one quantity whose labels match ``where``, combines
+their values (max / min / mean / the only one) and compares with the bound. The
+margin is how far inside the bound the value is (negative: by how much it
+failed). A gate whose every selected row is pending (its method not available
+yet) is ``pending``, neither passed nor failed; a selected row without a value
+(the run failed or diverged) fails the gate.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from .spec import Gate
+
+REDUCE = {"max": max, "min": min, "mean": lambda v: sum(v) / len(v)}
+
+
+def applies(gate: Gate, reduced: bool) -> bool:
+    return gate.mode == "both" or gate.mode == ("reduced" if reduced else "full")
+
+
+def evaluate(gates, quantities: pd.DataFrame, reduced: bool) -> list[dict]:
+    return [_one(g, quantities) for g in gates if applies(g, reduced)]
+
+
+def _one(g: Gate, q: pd.DataFrame) -> dict:
+    out = {"name": g.name, "quantity": g.quantity, "where": g.where, "op": g.op, "bound": g.bound,
+           "tol": g.tol, "value": math.nan, "margin": math.nan, "status": "fail", "note": ""}
+    rows = q[q["quantity"] == g.quantity] if not q.empty else q
+    for k, v in g.where.items():
+        rows = rows[rows[k] == v] if k in rows.columns else rows.iloc[0:0]
+    if rows.empty:
+        out["note"] = f"no rows of quantity '{g.quantity}' with {g.where}"
+        return out
+    live = rows[~rows["pending"].astype(bool)]
+    if live.empty:
+        out["status"], out["note"] = "pending", "; ".join(sorted(set(rows["note"])))
+        return out
+    values = [float(v) for v in live["value"]]
+    bad = [n for v, n in zip(values, live["note"]) if not math.isfinite(v)]
+    if bad:
+        out["note"] = "no value: " + "; ".join(sorted(set(n for n in bad if n)) or ["not finite"])
+        return out
+    if g.reduce == "only" and len(values) != 1:
+        out["note"] = f"'only' needs exactly one row, {len(values)} match"
+        return out
+    value = values[0] if g.reduce == "only" else REDUCE[g.reduce](values)
+    margin = {"<=": g.bound - value, ">=": value - g.bound}.get(g.op)
+    if g.op == "within":
+        margin = g.tol - abs(value - g.bound)
+    out.update(value=value, margin=margin, status="pass" if margin >= 0 else "fail")
+    if len(live) < len(rows):
+        out["note"] = f"{len(rows) - len(live)} of {len(rows)} rows pending"
+    return out
+
+
+def bound_text(g: dict) -> str:
+    if g["op"] == "within":
+        return f"within {g['bound']:.6g} ± {g['tol']:.6g}"
+    return f"{g['op']} {g['bound']:.6g}"

@@ -1,0 +1,109 @@
+"""Compute the tasks a study needs that the store lacks, on dask.distributed.
+
+Under the store's lock: tasks whose method (or API) cannot be loaded are set aside
+as pending, without starting anything; tasks with a sealed result are skipped; the
+rest are submitted to a ``LocalCluster`` (``workers`` processes of one thread each)
+or to the scheduler at ``scheduler``, and each result is written to the store as
+soon as it arrives, so an interrupted study keeps every finished run. No cluster is
+started when nothing is missing.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import sys
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Iterable
+
+from tqdm import tqdm
+
+from .store import Store
+from .task import Task, execute, failed
+
+
+@dataclass
+class Outcome:
+    """What ``compute`` did, and the results it could not store (pending or lost with a worker)."""
+
+    total: int = 0
+    stored: int = 0
+    computed: int = 0
+    transient: dict = field(default_factory=dict)  # key -> summary
+
+
+@contextmanager
+def _client(scheduler: str | None, workers: int | None):
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        with Client(scheduler) as client:
+            yield client
+        return
+    # no dashboard; the scheduler's own HTTP endpoint on a free local port, not 8787, so that
+    # two studies at once do not compete for it
+    with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                      dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        yield client
+
+
+def compute(tasks: Iterable[Task], store: Store, *, scheduler: str | None = None, workers: int | None = None,
+            progress: bool = True, log=print) -> Outcome:
+    unique = {t.key: t for t in tasks}
+    out = Outcome(total=len(unique))
+    with store.lock():
+        missing = []
+        for key, t in unique.items():
+            if store.has(key):
+                out.stored += 1
+            elif why := t.unavailable():
+                out.transient[key] = failed(why, unavailable=True)
+            else:
+                missing.append(t)
+        log(f"{out.total} runs: {out.stored} stored, {len(out.transient)} pending (method unavailable), "
+            f"computing {len(missing)}")
+        if missing:
+            _run(missing, store, out, scheduler, workers, progress)
+    return out
+
+
+def _work(t: Task) -> float:
+    """A rough log cost of a task, so the longest start first and the last worker is not left alone
+    with one long run: nodes times steps, steps t_end/dt for explicit Euler and sqrt(t_end/tolerance)
+    for the adaptive schemes (second order: dt ~ sqrt(tolerance)). Only the order matters."""
+    sc = t.params.get("scene", {})
+    d, tm = sc.get("domain", {}), sc.get("time", {})
+    size, h = d.get("size", [1, 1]), d.get("spacing", 1.0)
+    nodes = size[0] * size[1] / h**2
+    if tm.get("scheme") == "explicit-euler":
+        steps = tm.get("t_end", 1) / tm.get("dt", 1)
+    else:
+        steps = math.sqrt(tm.get("t_end", 1) / tm.get("tolerance", 1e-3))
+    return math.log10(max(nodes * steps, 1.0))
+
+
+def _run(missing: list[Task], store: Store, out: Outcome, scheduler, workers, progress) -> None:
+    from dask.distributed import as_completed
+
+    with _client(scheduler, workers) as client:
+        futures = {client.submit(execute, t.func, t.params, key=f"sphch-{t.key}", pure=False,
+                                 priority=_work(t)): t for t in missing}
+        with tqdm(total=len(futures), unit="run", desc="runs", disable=not progress, file=sys.stderr,
+                  mininterval=1.0) as bar:
+            for fut in as_completed(futures):
+                t = futures[fut]
+                try:
+                    summary, arrays = fut.result()
+                except Exception as exc:  # a worker lost (killed, out of memory): not the task's result
+                    out.transient[t.key] = failed(f"worker lost: {type(exc).__name__}: {exc}")
+                else:
+                    if summary.get("unavailable"):
+                        out.transient[t.key] = summary
+                    else:
+                        store.write(t.key, summary, arrays)
+                        out.computed += 1
+                fut.release()
+                bar.update()

@@ -1,0 +1,291 @@
+"""Study specifications: TOML files validated as strictly as scenes, expanded into tasks.
+
+A spec has four parts (see ``studies/specs/*.toml`` and ``sphch study --help``):
+
+- ``[study]``: name, title, description (with the cost estimate), the analysis that
+  builds its page (a module of ``studies.analyses``) and that analysis' options;
+- ``[[runs]]``: groups of runs; each names a scene, methods, a task function, fixed
+  scene overrides (``set``), task parameters (``params``) and a ``sweep`` of scene
+  keys ("section.key") or task parameters ("params.name") over lists of values,
+  expanded as their Cartesian product;
+- ``[[gates]]``: expectations on the quantities the analysis computes;
+- ``[reduced]``: the small variant ``make test`` runs: overrides for every group,
+  replacement sweep lists, groups to drop, analysis options, and per group
+  (``[reduced.runs.NAME]``) its own methods, overrides and sweep lists.
+
+Every key is declared once below with ``sphch.scene.Key`` and checked by the same
+``check_table`` as scene keys; each run's scene is built and validated when the
+spec loads, so a bad value anywhere is reported with the key that holds it before
+anything runs.
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib
+import itertools
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sphch import methods as method_registry
+from sphch import scene as scenes
+from sphch.scene import REQUIRED, Key, SceneError, _one_of, _range, check_table
+
+from .task import Task, resolve
+
+SPECS = Path(__file__).resolve().parent / "specs"
+SCENES = Path(__file__).resolve().parent / "scenes"
+SIMULATE = "studies.tasks.simulation:simulate"
+ANALYSES = ("coarsening", "free_surface", "contact_angle", "wall_box", "convergence", "work_precision",
+            "stability")
+
+
+class SpecError(SceneError):
+    """A study specification value that is missing, of the wrong type or out of range."""
+
+
+def _name(v):
+    return None if re.fullmatch(r"[a-z0-9][a-z0-9-]*", v) else "lower-case letters, digits and '-'"
+
+
+def _methods(v):
+    known = method_registry.names()
+    if not isinstance(v, list) or not v or not all(isinstance(m, str) and m in known for m in v):
+        return "a non-empty list of registered methods: " + ", ".join(known)
+    if len(set(v)) != len(v):
+        return "a list without repeats"
+    return None
+
+
+def _sweep(v):
+    for k, values in v.items():
+        if not isinstance(values, list) or not values:
+            return f"a table of non-empty lists of values ('{k}' is not one)"
+    return None
+
+
+def _dotted(v):
+    for k in v:
+        section, _, key = k.partition(".")
+        if section == "params" and key:
+            continue
+        if section not in scenes.SCHEMA or key.partition(".")[0] not in scenes.SCHEMA[section]:
+            return f"'section.key' scene keys or 'params.name' ('{k}' is neither)"
+    return None
+
+
+def _both(*checks):
+    def check(v):
+        return next((why for c in checks if (why := c(v))), None)
+
+    return check
+
+
+STUDY = {
+    "name": Key(str, REQUIRED, "page name (reports/NAME.html)", _name),
+    "title": Key(str, REQUIRED, "page title", None),
+    "description": Key(str, "", "what the study shows, and its cost estimate", None),
+    "analysis": Key(str, REQUIRED, "the page builder, a module of studies.analyses", _one_of(*ANALYSES)),
+    "estimate_s": Key((int, float), REQUIRED, "estimated cold cost in core-seconds with every method present",
+                      _range(0, None)),
+    "options": Key(dict, {}, "options of the analysis (its OPTIONS)", None),
+}
+RUNS = {
+    "name": Key(str, REQUIRED, "group name, the 'group' label of its runs", _name),
+    "scene": Key(str, REQUIRED, "a scene of studies/scenes (without .toml) or a path relative to the spec", None),
+    "methods": Key(list, REQUIRED, "methods to run", _methods),
+    "task": Key(str, SIMULATE, "task function, 'module:name'", None),
+    "set": Key(dict, {}, "scene overrides {'section.key' = value}", _dotted),
+    "params": Key(dict, {}, "task parameters", None),
+    "sweep": Key(dict, {}, "'section.key' or 'params.name' = [values]: all combinations", _both(_sweep, _dotted)),
+}
+GATE = {
+    "name": Key(str, REQUIRED, "what the gate checks, in words", None),
+    "quantity": Key(str, REQUIRED, "a quantity the analysis computes (see the page's quantities table)", None),
+    "where": Key(dict, {}, "labels the quantity's rows must have, e.g. {method = 'fd'}", None),
+    "reduce": Key(str, "max", "how the selected values combine: 'max', 'min', 'mean' or 'only' (exactly one)",
+                  _one_of("max", "min", "mean", "only")),
+    "op": Key(str, REQUIRED, "'<=', '>=' or 'within' (|value - bound| <= tol)", _one_of("<=", ">=", "within")),
+    "bound": Key((int, float), REQUIRED, "the bound", _range(None, None)),
+    "tol": Key((int, float), None, "the half-width of 'within'", _range(0, None)),
+    "mode": Key(str, "both", "'full', 'reduced' or 'both': which variant the gate applies to",
+                _one_of("full", "reduced", "both")),
+}
+REDUCED = {
+    "set": Key(dict, {}, "scene overrides applied to every group after its own", _dotted),
+    "params": Key(dict, {}, "task parameters replaced in every group that has them", None),
+    "sweep": Key(dict, {}, "sweep lists replacing those of the same key in every group",
+                 _both(_sweep, _dotted)),
+    "drop": Key(list, [], "groups left out of the reduced variant", None),
+    "runs": Key(dict, {}, "per group: {NAME = {methods, set, sweep}}, applied after the keys above", None),
+    "options": Key(dict, {}, "analysis options replaced in the reduced variant", None),
+}
+REDUCED_RUN = {
+    "methods": Key(list, None, "the methods the group runs in the reduced variant", _methods),
+    "set": Key(dict, {}, "scene overrides of this group", _dotted),
+    "sweep": Key(dict, {}, "sweep lists of this group replaced", _both(_sweep, _dotted)),
+}
+TOP = {"study", "runs", "gates", "reduced"}
+
+
+@dataclass(frozen=True)
+class Gate:
+    name: str
+    quantity: str
+    where: dict
+    reduce: str
+    op: str
+    bound: float
+    tol: float | None
+    mode: str
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    title: str
+    description: str
+    analysis: str
+    estimate_s: float
+    options: dict
+    tasks: tuple[Task, ...]
+    gates: tuple[Gate, ...]
+    reduced: bool
+    source: str
+    raw: dict
+
+    @property
+    def display_title(self) -> str:
+        return self.title + (" (reduced)" if self.reduced else "")
+
+
+def find(spec: str) -> Path:
+    """A spec by path, or by name among the shipped specs."""
+    p = Path(spec)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    return SPECS / f"{spec.replace('-', '_')}.toml"
+
+
+def shipped() -> list[Path]:
+    return sorted(SPECS.glob("*.toml"))
+
+
+def load(spec: str | Path, reduced: bool = False) -> Study:
+    path = find(str(spec))
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        known = ", ".join(p.stem.replace("_", "-") for p in shipped())
+        raise SpecError(f"study spec not found: {path} (shipped: {known})") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: not valid TOML: {exc}") from None
+    return validate(raw, path, reduced)
+
+
+def validate(raw: Any, path: Path, reduced: bool = False) -> Study:
+    if not isinstance(raw, dict):
+        raise SpecError(f"{path}: a study spec is a table")
+    unknown = sorted(set(raw) - TOP)
+    if unknown:
+        raise SpecError(f"unknown section [{unknown[0]}]; allowed: [study], [[runs]], [[gates]], [reduced]")
+    study = check_table("study", STUDY, raw.get("study", {}))
+    red = check_table("reduced", REDUCED, raw.get("reduced", {}))
+    runs = _tables(raw, "runs")
+    if not runs:
+        raise SpecError("runs: a spec needs at least one [[runs]] group")
+    groups = [check_table(f"runs[{i}]", RUNS, g) for i, g in enumerate(runs)]
+    names = [g["name"] for g in groups]
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise SpecError(f"runs.name = {dup!r}: allowed are distinct group names")
+    for d in [*red["drop"], *red["runs"]]:
+        if d not in names:
+            raise SpecError(f"reduced.drop / reduced.runs name {d!r}: allowed are group names: {', '.join(names)}")
+    red["runs"] = {g: check_table(f"reduced.runs.{g}", REDUCED_RUN, v) for g, v in red["runs"].items()}
+    gates = tuple(_gate(i, g) for i, g in enumerate(_tables(raw, "gates")))
+    options = _options(study["analysis"], dict(study["options"], **(red["options"] if reduced else {})))
+    tasks = []
+    for i, g in enumerate(groups):
+        if reduced and g["name"] in red["drop"]:
+            continue
+        tasks += _expand(f"runs[{i}]", g, red if reduced else None, path)
+    if not tasks:
+        raise SpecError("reduced.drop: the reduced variant leaves no runs")
+    return Study(study["name"], study["title"], study["description"], study["analysis"],
+                 float(study["estimate_s"]), options, tuple(tasks), gates, reduced, str(path), raw)
+
+
+def _tables(raw: dict, name: str) -> list:
+    v = raw.get(name, [])
+    if not isinstance(v, list) or not all(isinstance(t, dict) for t in v):
+        raise SpecError(f"{name}: expected an array of tables, [[{name}]]")
+    return v
+
+
+def _gate(i: int, raw: dict) -> Gate:
+    g = check_table(f"gates[{i}]", GATE, raw)
+    if g["op"] == "within" and g["tol"] is None:
+        raise SpecError(f"gates[{i}].tol is required when op = 'within'")
+    if not all(isinstance(v, (str, int, float, bool)) for v in g["where"].values()):
+        raise SpecError(f"gates[{i}].where = {g['where']!r}: allowed are labels with scalar values")
+    return Gate(g["name"], g["quantity"], g["where"], g["reduce"], g["op"], float(g["bound"]),
+                None if g["tol"] is None else float(g["tol"]), g["mode"])
+
+
+def _options(analysis: str, options: dict) -> dict:
+    module = importlib.import_module(f"studies.analyses.{analysis}")
+    return check_table("study.options", module.OPTIONS, options)
+
+
+def _scene_path(ref: str, spec_path: Path) -> Path:
+    if ref.endswith(".toml"):
+        p = Path(ref)
+        return p if p.is_absolute() else spec_path.parent / p
+    return SCENES / f"{ref}.toml"
+
+
+def _expand(where: str, g: dict, red: dict | None, spec_path: Path) -> list[Task]:
+    fn = resolve(g["task"])
+    own = red["runs"].get(g["name"], {"methods": None, "set": {}, "sweep": {}}) if red else None
+    methods = (own["methods"] or g["methods"]) if red else g["methods"]
+    overrides = dict(g["set"], **(dict(red["set"], **own["set"]) if red else {}))
+    params = dict(g["params"])
+    sweep = dict(g["sweep"])
+    if red:
+        params.update({k: v for k, v in red["params"].items() if k in fn.params})
+        sweep.update({k: v for k, v in red["sweep"].items() if k in sweep})
+        sweep.update({k: v for k, v in own["sweep"].items() if k in sweep})
+    try:
+        base = scenes.load(_scene_path(g["scene"], spec_path))
+    except SceneError as exc:
+        raise SpecError(f"{where}.scene = {g['scene']!r}: {exc}") from None
+    tasks = []
+    for point in itertools.product(*sweep.values()) if sweep else [()]:
+        coords = dict(zip(sweep, point))
+        scene_keys = dict(overrides, **{k: v for k, v in coords.items() if not k.startswith("params.")})
+        task_params = dict(params, **{k[7:]: v for k, v in coords.items() if k.startswith("params.")})
+        label = f"{where} (group {g['name']!r}{', ' if coords else ''}" + \
+            ", ".join(f"{k} = {v!r}" for k, v in coords.items()) + ")"
+        try:
+            sc = base.with_overrides(copy.deepcopy(scene_keys))
+            checked = check_table(f"{where}.params", fn.params, task_params)
+        except SceneError as exc:
+            raise SpecError(f"{label}: {exc}") from None
+        for m in methods:
+            labels = {"group": g["name"], "method": m, "scene": g["scene"],
+                      **{k: _label_value(v) for k, v in coords.items()}}
+            tasks.append(Task(g["task"], {"scene": sc.data, "method": m, **checked}, labels))
+    return tasks
+
+
+def _label_value(v: Any) -> Any:
+    """Sweep values as table labels: finite scalars as they are, anything else as JSON text."""
+    if isinstance(v, bool) or isinstance(v, str) or (isinstance(v, (int, float)) and math.isfinite(v)):
+        return v
+    return json.dumps(v)

@@ -1,0 +1,71 @@
+"""Operator accuracy of a method against closed forms (DESIGN §3, "operator convergence").
+
+On a periodic scene the method's own discretization (``Method.discretize``, the
+contract every method implements) is applied to
+
+    u = sin(2 pi m x / Lx) sin(2 pi m y / Ly),   lap u = -k^2 u,   lap^2 u = k^4 u,
+
+with k^2 = (2 pi m)^2 (1/Lx^2 + 1/Ly^2), evaluated at the method's own nodes (the
+displaced particles of a disordered SPH lattice included). Measured: the relative
+max-norm and rms errors of the Laplacian ``lap_c``, of the biharmonic as the nested
+Laplacian ``lap_mu(lap_c(u))`` (for SPH the seed's eqs. 11-13), and of a *solved*
+problem, the resolvent (I + tau lap^2) x = (1 + tau k^4) u with tau = 1/k^4, whose
+exact solution is u: an operator that is inconsistent pointwise can still converge
+in a solve, and this shows whether it does.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from sphch import scene as scenes
+from sphch.methods import check_supported, get
+from sphch.scene import Key, _range
+
+from ..task import TaskFunction
+
+
+def _errors(approx: np.ndarray, exact: np.ndarray, weights: np.ndarray) -> tuple[float, float]:
+    scale_max = float(np.max(np.abs(exact)))
+    scale_rms = math.sqrt(float(weights @ exact**2))
+    diff = approx - exact
+    return float(np.max(np.abs(diff))) / scale_max, math.sqrt(float(weights @ diff**2)) / scale_rms
+
+
+def _operator_error(scene: dict, method: str, mode: int) -> tuple[dict, dict]:
+    sc = scenes.validate(scene, "<study>")
+    if sc.periodic != (True, True):
+        raise scenes.SceneError(f"domain.boundary = {sc.boundary!r}: allowed is 'periodic' (the closed "
+                                f"forms of this task are for a periodic box)")
+    m = get(method)
+    check_supported(m, sc)
+    t0 = time.perf_counter()
+    disc = m.discretize(sc)
+    setup = time.perf_counter() - t0
+    Lx, Ly = sc.size
+    x, y = disc.points[:, 0], disc.points[:, 1]
+    u = np.sin(2 * np.pi * mode * x / Lx) * np.sin(2 * np.pi * mode * y / Ly)
+    k2 = (2 * np.pi * mode) ** 2 * (1 / Lx**2 + 1 / Ly**2)
+    tau = 1 / k2**2
+    lap = disc.lap_c(u)
+    bih = disc.lap_mu(lap)
+    sol = disc.solve(0.0, tau, (1 + tau * k2**2) * u)
+    W = disc.weights / disc.weights.sum()
+    out = {}
+    for name, approx, exact in (("laplacian", lap, -k2 * u), ("biharmonic", bih, k2**2 * u), ("solution", sol, u)):
+        out[f"{name}_max"], out[f"{name}_rms"] = _errors(approx, exact, W)
+    finite = all(math.isfinite(v) for v in out.values())
+    summary = {"status": "ok" if finite else "failed", "reason": "" if finite else "non-finite operator values",
+               "errors": out, "nodes": disc.n, "spacing": sc.spacing, "setup_s": setup,
+               "solver_stats": {k: v for k, v in disc.stats.items() if isinstance(v, (int, float, str))},
+               "scene_digest": sc.digest()}
+    return summary, {}
+
+
+operator_error = TaskFunction(
+    run=_operator_error,
+    params={"mode": Key(int, 1, "wavenumber m of the test function, in periods per side", _range(1, 64))},
+)

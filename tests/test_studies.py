@@ -1,0 +1,158 @@
+"""Study specs, task keys, gates and the study analyses' own arithmetic."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sphch import provenance
+from sphch.scene import SceneError
+from studies import gates as gate_eval
+from studies import spec as specs
+from studies.analyses.convergence import orders
+from studies.analyses.free_surface import predicted
+from studies.page import quantities
+from studies.task import Task
+
+from .conftest import operator_spec, write_spec
+
+
+
+@pytest.mark.parametrize("path", specs.shipped(), ids=lambda p: p.stem)
+def test_every_shipped_spec_loads_full_and_reduced(path):
+    full, red = specs.load(path), specs.load(path, reduced=True)
+    assert full.name == path.stem.replace("_", "-") and full.tasks and red.tasks
+    assert len({t.key for t in red.tasks}) <= len({t.key for t in full.tasks})
+    for t in full.tasks:
+        assert t.params["method"] in t.labels["method"]
+
+
+def test_every_study_the_issue_names_ships():
+    names = {specs.load(p).name for p in specs.shipped()}
+    assert names >= {"paper-periodic", "paper-free-surface", "paper-contact-angle", "paper-wall-box",
+                     "convergence", "work-precision", "stability"}
+
+
+def test_a_key_is_what_determines_the_result_and_nothing_else(paper_periodic):
+    base = {"scene": paper_periodic.data, "method": "spectral"}
+    t = Task("studies.tasks.simulation:simulate", base, {"group": "a"})
+    same = Task("studies.tasks.simulation:simulate", dict(base), {"group": "other label"})
+    other_scene = Task("studies.tasks.simulation:simulate",
+                       dict(base, scene=paper_periodic.with_overrides({"time.t_end": 100}).data))
+    other_method = Task("studies.tasks.simulation:simulate", dict(base, method="fd"))
+    other_task = Task("studies.tasks.operators:operator_error", dict(base, mode=1))
+    assert t.key == same.key
+    assert len({t.key, other_scene.key, other_method.key, other_task.key}) == 4
+    assert len(t.key) == 64 and provenance.source_hash()  # the solver source is part of every key
+
+
+def good(name="t", extra=""):
+    return operator_spec('"domain.spacing" = [2.0, 1.0], "params.mode" = [1, 2]', name, extra)
+
+
+BAD = [
+    ("", "study.name"),
+    ("[[gates]]\nname = 'g'\nquantity = 'q'\nop = 'within'\nbound = 1", "gates[0].tol"),
+    ("[[gates]]\nname = 'g'\nquantity = 'q'\nop = '=='\nbound = 1", "gates[0].op"),
+    ("[reduced]\ndrop = ['nothing']", "reduced.drop"),
+    ("[reduced.runs.grid]\nmethods = ['nope']", "reduced.runs.grid.methods"),
+    ("[reduced.runs.nothing]\nmethods = ['fd']", "reduced.drop / reduced.runs"),
+    ("[reduced]\nset = { 'initial.c0' = 1.5 }", "initial.c0"),
+    ("[nonsense]\nx = 1", "[nonsense]"),
+]
+
+
+@pytest.mark.parametrize("extra,key", BAD, ids=[k for _, k in BAD])
+def test_bad_spec_values_name_their_key(tmp_path, extra, key):
+    text = good(name="T!") if key == "study.name" else good(extra=extra)
+    with pytest.raises(SceneError) as err:
+        specs.load(write_spec(tmp_path, text), reduced=True)
+    assert key in str(err.value)
+
+
+def test_scene_errors_inside_a_sweep_name_the_group_the_point_and_the_key(tmp_path):
+    text = good().replace('"domain.spacing" = [2.0, 1.0]', '"domain.spacing" = [2.0, 0.7]')
+    with pytest.raises(SceneError) as err:
+        specs.load(write_spec(tmp_path, text))
+    msg = str(err.value)
+    assert "runs[0]" in msg and "'grid'" in msg and "domain.spacing = 0.7" in msg
+    text = good().replace('methods = ["spectral"]', 'methods = ["spectral", "sphx"]')
+    with pytest.raises(SceneError, match="runs\\[0\\].methods"):
+        specs.load(write_spec(tmp_path, text))
+
+
+def test_the_cli_rejects_a_bad_spec_with_exit_2_and_no_traceback(tmp_path):
+    p = write_spec(tmp_path, good().replace("estimate_s = 1", "estimate_s = -1"))
+    out = subprocess.run([sys.executable, "-m", "sphch.cli", "study", str(p), "--out", str(tmp_path / "o")],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "study.estimate_s" in out.stderr and "Traceback" not in out.stderr
+    out = subprocess.run([sys.executable, "-m", "sphch.cli", "study", str(p), "--workers", "0"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "--workers" in out.stderr
+
+
+def test_a_sweep_expands_to_its_cartesian_product(tmp_path):
+    study = specs.load(write_spec(tmp_path, good()))
+    points = {(t.labels["domain.spacing"], t.params["mode"], t.params["scene"]["domain"]["spacing"])
+              for t in study.tasks}
+    assert points == {(2.0, 1, 2.0), (2.0, 2, 2.0), (1.0, 1, 1.0), (1.0, 2, 1.0)}
+
+
+def _gate(**kw):
+    base = dict(name="g", quantity="q", where={}, reduce="max", op="<=", bound=1.0, tol=None, mode="both")
+    return specs.Gate(**dict(base, **kw))
+
+
+def test_gates_pass_fail_pend_and_report_their_margin():
+    q = quantities([
+        {"quantity": "q", "value": 0.25, "method": "a"},
+        {"quantity": "q", "value": 0.75, "method": "b"},
+        {"quantity": "q", "value": math.nan, "method": "c", "note": "diverged at t = 3"},
+        {"quantity": "q", "value": math.nan, "method": "d", "pending": True, "note": "not loadable"},
+    ])
+    (g,) = gate_eval.evaluate([_gate(where={"method": "b"})], q, reduced=False)
+    assert g["status"] == "pass" and g["value"] == 0.75 and g["margin"] == pytest.approx(0.25)
+    (g,) = gate_eval.evaluate([_gate(where={"method": "b"}, op=">=")], q, reduced=False)
+    assert g["status"] == "fail" and g["margin"] == pytest.approx(-0.25)
+    (g,) = gate_eval.evaluate([_gate(op="within", bound=0.5, tol=0.2, reduce="mean",
+                                     where={"method": "a"})], q, reduced=False)
+    assert g["status"] == "fail" and g["margin"] == pytest.approx(0.2 - 0.25)
+    (g,) = gate_eval.evaluate([_gate()], q, reduced=False)  # c has no value: the gate fails, saying why
+    assert g["status"] == "fail" and "diverged at t = 3" in g["note"]
+    (g,) = gate_eval.evaluate([_gate(where={"method": "d"})], q, reduced=False)
+    assert g["status"] == "pending" and "not loadable" in g["note"]
+    assert gate_eval.evaluate([_gate(mode="full")], q, reduced=True) == []
+    (g,) = gate_eval.evaluate([_gate(quantity="nothing")], q, reduced=False)
+    assert g["status"] == "fail" and "no rows" in g["note"]
+
+
+def test_observed_orders_of_a_known_power_law():
+    h = np.array([2.0, 1.0, 0.5, 0.25])
+    o = orders(h, 3 * h**2, tol=0.1, floor=1e-14)
+    assert o["fit"] == pytest.approx(2.0) and all(p == pytest.approx(2.0) for p in o["pairwise"])
+    assert o["asymptotic"]
+    o = orders(h, 3 * h**2 + 0.5, tol=0.1, floor=1e-14)  # an error floor: not asymptotic
+    assert o["pairwise"][-1] < 1.0 and not o["asymptotic"]
+
+
+def test_the_seed_layer_criterion():
+    # seed eq. (30): layers for 1/(4 pi) < c0 < 1 - 1/(4 pi)
+    thr = [1 / (4 * math.pi), 1 - 1 / (4 * math.pi)]
+    assert thr[0] == pytest.approx(0.0796, abs=5e-5) and thr[1] == pytest.approx(0.9204, abs=5e-5)
+    assert [predicted(c, thr) for c in (0.07, 0.08, 0.5, 0.92, 0.93)] == ["disc", "layers", "layers", "layers",
+                                                                         "disc"]
+
+
+def test_results_table_is_parquet_ready_with_mixed_labels():
+    from studies.results import _uniform
+
+    df = _uniform(pd.DataFrame([{"a": 1, "b": "x"}, {"a": 2.5, "b": 3}, {"a": None, "b": None}]))
+    assert df["b"].tolist()[:2] == ["x", "3"] and pd.isna(df["b"].iloc[2])
+    import io
+
+    df.to_parquet(io.BytesIO())

@@ -1,0 +1,69 @@
+"""The reduced variant of every shipped study, with its gates: CI fails when accuracy regresses.
+
+One `sphch study-all --reduced` runs them all on one local cluster; its pages must show in a
+browser without a broken image or a console error, and a second run with nothing changed
+computes nothing and starts no cluster.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import pytest
+
+from studies import spec as specs
+
+from .test_report import browser_check, chromium, external_links  # noqa: F401 - chromium is a fixture
+
+SPHCH = [sys.executable, "-m", "sphch.cli"]
+WARM_LIMIT_S = 15  # issue 5: a second `make study` with nothing changed
+
+
+@pytest.fixture(scope="module")
+def reduced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reduced")
+    got = subprocess.run([*SPHCH, "study-all", "--reduced", "--out", str(out), "--no-progress"],
+                         capture_output=True, text=True, timeout=1500)
+    assert got.returncode == 0, got.stdout[-3000:] + got.stderr[-3000:]
+    return out, got.stdout
+
+
+def test_every_reduced_study_passes_its_gates(reduced):
+    out, _ = reduced
+    check = subprocess.run([*SPHCH, "check", str(out)], capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0, check.stdout
+    assert "fail " not in check.stdout
+
+
+def test_every_study_has_a_self_contained_page_linked_from_the_index(reduced):
+    out, _ = reduced
+    index = (out / "index.html").read_text()
+    assert external_links(index) == []
+    for p in specs.shipped():
+        name = specs.load(p).name
+        page = out / f"{name}.html"
+        assert f'href="{name}.html"' in index and page.exists()
+        html = page.read_text()
+        assert external_links(html) == [] and "Analysis failed" not in html, name
+        assert (out / name / "results.parquet").exists() and (out / name / "gates.json").exists()
+
+
+def test_the_pages_show_in_a_browser_without_errors(reduced, chromium, tmp_path):  # noqa: F811
+    out, _ = reduced
+    for i, page in enumerate(sorted(out.glob("*.html"))):
+        got = browser_check(chromium, page, tmp_path / f"profile{i}")
+        assert got["broken"] == 0 and got["errors"] == [], (page.name, got)
+        assert page.name == "index.html" or got["images"] >= 1, page.name
+
+
+def test_a_rerun_with_nothing_changed_computes_nothing_quickly(reduced):
+    out, _ = reduced
+    t0 = time.perf_counter()
+    got = subprocess.run([*SPHCH, "study-all", "--reduced", "--out", str(out), "--no-progress"],
+                         capture_output=True, text=True, timeout=300)
+    elapsed = time.perf_counter() - t0
+    assert got.returncode == 0, got.stderr
+    assert "computing 0" in got.stdout and "wrote" not in got.stdout, got.stdout
+    assert elapsed < WARM_LIMIT_S, f"{elapsed:.1f} s"

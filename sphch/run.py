@@ -93,7 +93,7 @@ def simulate(scene: Scene, method_name: str, progress: bool | None = None,
         "c_min": traj.c_min,
         "c_max": traj.c_max,
         "mass_drift": _drift(traj.mass),
-        "energy_increases": _increases(traj.energy),
+        "energy_increases": _increases(traj),
         "exponent_canny": metrics.power_law(traj.times, om_canny, window),
         "exponent_contour": metrics.power_law(traj.times, om_contour, window),
         "wall_time_s": wall_time,
@@ -126,12 +126,19 @@ def _drift(mass: list) -> float:
     return float(max(abs(m - mass[0]) for m in mass) / max(abs(mass[0]), 1e-300))
 
 
-def _increases(energy: list) -> int:
-    """Number of output intervals over which the energy rose (beyond schemes.ENERGY_RTOL)."""
-    e = np.asarray(energy, dtype=float)
+def _increases(traj) -> int:
+    """Number of output intervals over which the energy rose beyond what the scheme admits.
+
+    The adaptive schemes accept a step whose energy rise is below ENERGY_RTOL relative (round-off
+    and BDF2's modified energy near equilibrium); an interval of n accepted steps may so rise by
+    n ENERGY_RTOL. Explicit Euler admits nothing beyond one ENERGY_RTOL.
+    """
+    e = np.asarray(traj.energy, dtype=float)
     if len(e) < 2:
         return 0
-    return int(np.sum(np.diff(e) > schemes.ENERGY_RTOL * np.maximum(np.abs(e[:-1]), 1.0)))
+    step_times = np.array([t for t, _ in traj.dt_history])
+    n = np.maximum(np.diff(np.searchsorted(step_times, traj.times, side="right")), 1)
+    return int(np.sum(np.diff(e) > n * schemes.ENERGY_RTOL * np.maximum(np.abs(e[:-1]), 1.0)))
 
 
 def _dt_range(traj) -> list:

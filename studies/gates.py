@@ -1,7 +1,7 @@
 """Expectations of a spec evaluated on the quantities its analysis computed.
 
 A gate selects the rows of one quantity whose labels match ``where``, combines
-their values (max / min / mean / the only one) and compares with the bound. The
+their values (max / min / mean / the only one / the worst: the row with the least margin) and compares with the bound. The
 margin is how far inside the bound the value is (negative: by how much it
 failed). A gate whose every selected row is pending (its method not available
 yet) is ``pending``, neither passed nor failed; a selected row without a value
@@ -48,14 +48,21 @@ def _one(g: Gate, q: pd.DataFrame) -> dict:
     if g.reduce == "only" and len(values) != 1:
         out["note"] = f"'only' needs exactly one row, {len(values)} match"
         return out
-    value = values[0] if g.reduce == "only" else REDUCE[g.reduce](values)
-    margin = {"<=": g.bound - value, ">=": value - g.bound}.get(g.op)
-    if g.op == "within":
-        margin = g.tol - abs(value - g.bound)
+    if g.reduce == "worst":  # every row must pass: the one with the least margin speaks
+        value = min(values, key=lambda v: _margin(g, v))
+    else:
+        value = values[0] if g.reduce == "only" else REDUCE[g.reduce](values)
+    margin = _margin(g, value)
     out.update(value=value, margin=margin, status="pass" if margin >= 0 else "fail")
     if len(live) < len(rows):
         out["note"] = f"{len(rows) - len(live)} of {len(rows)} rows pending"
     return out
+
+
+def _margin(g: Gate, value: float) -> float:
+    if g.op == "within":
+        return g.tol - abs(value - g.bound)
+    return g.bound - value if g.op == "<=" else value - g.bound
 
 
 def bound_text(g: dict) -> str:

@@ -108,8 +108,8 @@ GATE = {
     "name": Key(str, REQUIRED, "what the gate checks, in words", None),
     "quantity": Key(str, REQUIRED, "a quantity the analysis computes (see the page's quantities table)", None),
     "where": Key(dict, {}, "labels the quantity's rows must have, e.g. {method = 'fd'}", None),
-    "reduce": Key(str, "max", "how the selected values combine: 'max', 'min', 'mean' or 'only' (exactly one)",
-                  _one_of("max", "min", "mean", "only")),
+    "reduce": Key(str, "max", "how the selected values combine: 'max', 'min', 'mean', 'only' (exactly one) "
+                  "or 'worst' (every row must pass)", _one_of("max", "min", "mean", "only", "worst")),
     "op": Key(str, REQUIRED, "'<=', '>=' or 'within' (|value - bound| <= tol)", _one_of("<=", ">=", "within")),
     "bound": Key((int, float), REQUIRED, "the bound", _range(None, None)),
     "tol": Key((int, float), None, "the half-width of 'within'", _range(0, None)),

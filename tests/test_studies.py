@@ -122,6 +122,11 @@ def test_gates_pass_fail_pend_and_report_their_margin():
     (g,) = gate_eval.evaluate([_gate(op="within", bound=0.5, tol=0.2, reduce="mean",
                                      where={"method": "a"})], q, reduced=False)
     assert g["status"] == "fail" and g["margin"] == pytest.approx(0.2 - 0.25)
+    two = q[q["method"].isin(["a", "b"])]
+    (g,) = gate_eval.evaluate([_gate(op="within", bound=0.4, tol=0.2, reduce="worst")], two, reduced=False)
+    assert g["status"] == "fail" and g["value"] == 0.75 and g["margin"] == pytest.approx(0.2 - 0.35)
+    (g,) = gate_eval.evaluate([_gate(op=">=", bound=0.2, reduce="worst")], two, reduced=False)
+    assert g["status"] == "pass" and g["value"] == 0.25 and g["margin"] == pytest.approx(0.05)
     (g,) = gate_eval.evaluate([_gate()], q, reduced=False)  # c has no value: the gate fails, saying why
     assert g["status"] == "fail" and "diverged at t = 3" in g["note"]
     (g,) = gate_eval.evaluate([_gate(where={"method": "d"})], q, reduced=False)

@@ -19,6 +19,8 @@ OPTIONS = {
     "snapshots": Key(list, [0, 500, 1500, 3000, 6000], "snapshot times (the final state is added)", None),
     "window": Key(list, [500, 30000], "fit window [t0, t1] of the coarsening exponent", None),
     "reference": Key(str, "fd", "the method epsilon is measured against (seed eq. 27: fd)", None),
+    "epsilon_window": Key(list, [], "[t0, t1] of the max_epsilon_* quantities (default: the fit window); "
+                          "max_epsilon_*_fit is always over the fit window", None),
     "theory": Key((int, float), -1 / 3, "the exponent drawn as a line (Lifshitz-Slyozov)", _range(-2, 2)),
 }
 OMEGAS = (("omega_canny", "Canny edges (seed)"), ("omega_contour", "c = 1/2 contour length"))
@@ -61,7 +63,8 @@ def build(study, results) -> Page:
         "over the fit window, with its 95 % interval; theory (seed eq. 26) is -1/3.",
         figures=tuple(figs), tables=(Table("Fitted exponents", pd.DataFrame(fit_rows)),)))
 
-    sections.append(_epsilon_section(runs, opts["reference"], window, rows))
+    eps_window = tuple(float(v) for v in opts["epsilon_window"]) or window
+    sections.append(_epsilon_section(runs, opts["reference"], window, eps_window, rows))
     rows += health_rows(runs)
     sections.append(Section("Conservation and cost", "Mass drift is max |m(t) - m(0)| / m(0); energy rises "
                             "count the output intervals over which the discrete energy grew.",
@@ -81,19 +84,22 @@ def _theory_line(ser, window, slope) -> list[dict]:
     return []
 
 
-def _epsilon_section(runs, reference, window, rows) -> Section:
+def _epsilon_section(runs, reference, window, eps_window, rows) -> Section:
     refs = [r for r in runs if r.method == reference]
     ref = refs[0] if refs else None
     figs, text = [], (f"epsilon(t) = (Omega - Omega_{reference})^2 / Omega_{reference}^2 (seed eq. 27) over the "
-                      f"fit window, for both Omega definitions; then the largest epsilon of every pair of runs.")
+                      f"fit window, for both Omega definitions; then the largest epsilon of every pair of runs. "
+                      f"max_epsilon_* is the largest over t in [{eps_window[0]:g}, {eps_window[1]:g}], "
+                      f"max_epsilon_*_fit over the whole fit window.")
     if ref is None or not ref.has_data:
         why = "not in this study" if ref is None else ref.status_text()
         text += f" The reference {reference} has no data ({why}), so there is no epsilon against it yet."
         for r in runs:
             if r is not ref:
                 for name, _ in OMEGAS:
-                    rows.append(row(name.replace("omega", "max_epsilon"), math.nan, r,
-                                    note=f"reference {reference}: {why}", pending=ref is None or ref.pending))
+                    for suffix in ("", "_fit"):
+                        rows.append(row(name.replace("omega", "max_epsilon") + suffix, math.nan, r,
+                                        note=f"reference {reference}: {why}", pending=ref is None or ref.pending))
     else:
         for name, title in OMEGAS:
             ser, numbers = [], []
@@ -104,8 +110,9 @@ def _epsilon_section(runs, reference, window, rows) -> Section:
                 eps = metrics.epsilon(a, b)
                 ser.append({"label": label(r), "x": t, "y": eps})
                 numbers += [{"run": label(r), "t": x, "epsilon": e} for x, e in zip(t, eps)]
-                rows.append(row(name.replace("omega", "max_epsilon"), max_epsilon(r, ref, name, window)
-                                if r.has_data else math.nan, r))
+                for suffix, w in (("", eps_window), ("_fit", window)):
+                    rows.append(row(name.replace("omega", "max_epsilon") + suffix,
+                                    max_epsilon(r, ref, name, w) if r.has_data else math.nan, r))
             figs.append(Figure(f"epsilon(t) against {reference}, {title}", figures.line_plot(
                 ser, xlabel="t", ylabel="epsilon", logx=True, logy=True, notes=status_notes(runs)),
                 pd.DataFrame(numbers)))

@@ -1,7 +1,7 @@
 """Numerical stability (issue 6): the largest stable dt against spacing and its prediction, the
 hard cases each method survives or fails detectably, and the cost of the safeguards.
 
-Groups: ``limit`` (task ``largest_stable_dt``), the hard cases (simulations; each group one
+Groups: those of the task ``largest_stable_dt`` (bisections), the hard cases (simulations; each group one
 case, every method, swept over its hard parameter), and the safeguard groups named in the
 ``safeguards`` option (a switch swept on and off).
 """
@@ -21,6 +21,7 @@ from .. import figures
 from ..page import Figure, Page, Section, Table, quantities
 from .common import BASE_LABELS, label, max_epsilon, row, series, status_notes
 
+BISECTION = "studies.tasks.stability:largest_stable_dt"
 OPTIONS = {
     "reference": Key(str, "fd", "the method each hard case's Omega(t) is compared with", None),
     "safeguards": Key(list, [], "groups that switch a safeguard on and off", None),
@@ -52,10 +53,10 @@ def _point(run) -> tuple:
 def build(study, results) -> Page:
     opts = study.options
     rows, sections = [], []
-    limit = results.select(group="limit")
+    limit = [r for r in results.runs if r.task.func == BISECTION]
     if limit:
         sections.append(_limit_section(limit, rows))
-    skip = {"limit", *opts["safeguards"]}
+    skip = {*(r.labels["group"] for r in limit), *opts["safeguards"]}
     groups = list(dict.fromkeys(r.labels["group"] for r in results.runs if r.labels["group"] not in skip))
     if groups:
         sections.append(_hard_section(results, groups, opts, rows))

@@ -143,7 +143,7 @@ def _disorder_section(results, norm, tol, floor, rows) -> Section:
     runs = results.select(group="disorder") + [r for r in results.select(group="n")]
     levels = sorted({r.scene["sph"]["disorder"] for r in runs})
     figs, table = [], []
-    for op in ("laplacian", "biharmonic"):
+    for op in OPERATORS:
         ser, data = [], []
         for d in levels:
             at = [r for r in runs if r.scene["sph"]["disorder"] == d]
@@ -170,7 +170,9 @@ def _disorder_section(results, norm, tol, floor, rows) -> Section:
             ser, xlabel="particles per side N", ylabel=f"relative {norm} error", logx=True, logy=True),
             pd.DataFrame(data), "Mean over seeds, band: 95 % interval of the mean (Student t)."))
     return Section("Against particle disorder", "Each particle displaced uniformly by up to +-d L0 per axis, "
-                   "several seeds per level; the seed's eq. (17) predicts an error that stops decreasing.",
+                   "several seeds per level; the seed's eq. (17) predicts an error that stops decreasing. The "
+                   "pointwise errors of the Laplacian and the nested biharmonic beside the error of a solved "
+                   "problem, the resolvent (I + tau lap^2) x = (1 + tau k^4) u.",
                    figures=tuple(figs), tables=(Table("Observed orders by disorder", pd.DataFrame(table)),))
 
 

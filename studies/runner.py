@@ -73,7 +73,8 @@ def compute(tasks: Iterable[Task], store: Store, *, scheduler: str | None = None
 def _work(t: Task) -> float:
     """A rough log cost of a task, so the longest start first and the last worker is not left alone
     with one long run: nodes times steps, steps t_end/dt for explicit Euler and sqrt(t_end/tolerance)
-    for the adaptive schemes (second order: dt ~ sqrt(tolerance)). Only the order matters."""
+    for the adaptive schemes (second order: dt ~ sqrt(tolerance)); a spec's ``priority`` is added
+    where this is far off. Only the order matters."""
     sc = t.params.get("scene", {})
     d, tm = sc.get("domain", {}), sc.get("time", {})
     size, h = d.get("size", [1, 1]), d.get("spacing", 1.0)
@@ -90,7 +91,7 @@ def _run(missing: list[Task], store: Store, out: Outcome, scheduler, workers, pr
 
     with _client(scheduler, workers) as client:
         futures = {client.submit(execute, t.func, t.params, key=f"sphch-{t.key}", pure=False,
-                                 priority=_work(t)): t for t in missing}
+                                 priority=_work(t) + t.priority): t for t in missing}
         with tqdm(total=len(futures), unit="run", desc="runs", disable=not progress, file=sys.stderr,
                   mininterval=1.0) as bar:
             for fut in as_completed(futures):

@@ -103,6 +103,9 @@ RUNS = {
     "set": Key(dict, {}, "scene overrides {'section.key' = value}", _dotted),
     "params": Key(dict, {}, "task parameters", None),
     "sweep": Key(dict, {}, "'section.key' or 'params.name' = [values]: all combinations", _both(_sweep, _dotted)),
+    "priority": Key((int, float), 0, "added to the runner's log10 cost estimate of these runs, so a group the "
+                    "estimate underrates starts early instead of leaving one worker busy at the end; order only",
+                    _range(-10, 10)),
 }
 GATE = {
     "name": Key(str, REQUIRED, "what the gate checks, in words", None),
@@ -280,7 +283,7 @@ def _expand(where: str, g: dict, red: dict | None, spec_path: Path) -> list[Task
         for m in methods:
             labels = {"group": g["name"], "method": m, "scene": g["scene"],
                       **{k: _label_value(v) for k, v in coords.items()}}
-            tasks.append(Task(g["task"], {"scene": sc.data, "method": m, **checked}, labels))
+            tasks.append(Task(g["task"], {"scene": sc.data, "method": m, **checked}, labels, g["priority"]))
     return tasks
 
 

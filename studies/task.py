@@ -85,6 +85,7 @@ class Task:
     func: str                       # "module:name" of a TaskFunction
     params: dict                    # scene (resolved data), method, and the function's parameters
     labels: dict = field(default_factory=dict)  # sweep coordinates for tables and figures; not hashed
+    priority: float = 0.0  # added to the runner's cost estimate (order only); not hashed
 
     @property
     def method(self) -> str:

@@ -1,9 +1,9 @@
 """Expectations of a spec evaluated on the quantities its analysis computed.
 
 A gate selects the rows of one quantity whose labels match ``where``, combines
-their values (max / min / mean / the only one / the worst: the row with the least margin) and compares with the bound. The
-margin is how far inside the bound the value is (negative: by how much it
-failed). A gate whose every selected row is pending (its method not available
+their values (max / min / mean / the only one / the worst: the row with the least
+margin) and compares with the bound. The margin is how far inside the bound the
+value is (negative: by how much it failed). A gate whose every selected row is pending (its method not available
 yet) is ``pending``, neither passed nor failed; a selected row without a value
 (the run failed or diverged) fails the gate.
 """

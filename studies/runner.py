@@ -75,15 +75,13 @@ def _work(t: Task) -> float:
     with one long run: nodes times steps, steps t_end/dt for explicit Euler and sqrt(t_end/tolerance)
     for the adaptive schemes (second order: dt ~ sqrt(tolerance)); a spec's ``priority`` is added
     where this is far off. Only the order matters."""
-    sc = t.params.get("scene", {})
-    d, tm = sc.get("domain", {}), sc.get("time", {})
-    size, h = d.get("size", [1, 1]), d.get("spacing", 1.0)
-    nodes = size[0] * size[1] / h**2
-    if tm.get("scheme") == "explicit-euler":
-        steps = tm.get("t_end", 1) / tm.get("dt", 1)
+    d, tm = t.params["scene"]["domain"], t.params["scene"]["time"]  # the resolved scene: every key is there
+    nodes = d["size"][0] * d["size"][1] / d["spacing"] ** 2
+    if tm["scheme"] == "explicit-euler":
+        steps = tm["t_end"] / tm["dt"]
     else:
-        steps = math.sqrt(tm.get("t_end", 1) / tm.get("tolerance", 1e-3))
-    return math.log10(max(nodes * steps, 1.0))
+        steps = math.sqrt(tm["t_end"] / tm["tolerance"])
+    return math.log10(max(nodes * steps, 1.0)) + t.priority
 
 
 def _run(missing: list[Task], store: Store, out: Outcome, scheduler, workers, progress) -> None:
@@ -91,7 +89,7 @@ def _run(missing: list[Task], store: Store, out: Outcome, scheduler, workers, pr
 
     with _client(scheduler, workers) as client:
         futures = {client.submit(execute, t.func, t.params, key=f"sphch-{t.key}", pure=False,
-                                 priority=_work(t) + t.priority): t for t in missing}
+                                 priority=_work(t)): t for t in missing}
         with tqdm(total=len(futures), unit="run", desc="runs", disable=not progress, file=sys.stderr,
                   mininterval=1.0) as bar:
             for fut in as_completed(futures):

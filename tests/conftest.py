@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import copy
+import math
 from pathlib import Path
 
 import pytest
 
 from sphch import scene as scenes
+from sphch.thermo import FreeEnergy, WallLaw
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "studies" / "scenes"
@@ -18,6 +21,34 @@ def make_scene(**sections) -> scenes.Scene:
     for k, v in sections.items():
         raw.setdefault(k, {}).update(v)
     return scenes.validate(raw)
+
+
+# paper_droplet.toml's box [15, 35] x [0, 15] (0.99 in 0.01) with tanh edges of width 3 L0. The
+# pointwise box cannot be run at spacing L0/2 by fd or consistent-mass fem: its one-cell jump
+# drives c past 1 within t ~ 2e-4 (the log barrier is far too weak against the h^-4 biharmonic
+# forcing), so the wetting tests start every method from the same box, smoothed.
+SMOOTH_BOX = "0.01 + 0.98*0.125*(1 + tanh((x - 15)/1.5))*(1 + tanh((35 - x)/1.5))*(1 + tanh((15 - y)/1.5))"
+
+
+def droplet(angle: float, law: str) -> scenes.Scene:
+    """The smoothed droplet at spacing L0/2 with the given wall, outputs at t = 2500 and 5000."""
+    raw = copy.deepcopy(scenes.load(SCENES / "paper_droplet.toml").raw)
+    raw["initial"] = {"kind": "expression", "expr": SMOOTH_BOX}
+    raw["wall"].update(contact_angle=angle, law=law)
+    raw["domain"]["spacing"] = 0.5
+    raw["time"]["outputs"] = [2500.0, 5000.0]
+    if law == "paper":
+        # f_w'(1) != 0 pulls c at the wall past the binodal (1 - c ~ 3e-3, f0'' ~ 80), beyond what
+        # the default stabilisation covers: without this the steps shrink ~100-fold
+        raw["time"]["stabilization"] = 50.0
+    return scenes.validate(raw)
+
+
+def young_angle(scene: scenes.Scene) -> float:
+    """Young's law for the scene's wall energy: cos theta = (f_w(0) - f_w(1)) / sigma."""
+    fe = FreeEnergy.from_scene(scene)
+    wall = WallLaw.from_scene(scene, fe)
+    return math.degrees(math.acos(float(wall.fw(0.0) - wall.fw(1.0)) / fe.interface_tension))
 
 
 def operator_spec(sweep: str, name: str = "t", extra: str = "") -> str:

@@ -1,7 +1,6 @@
 """Finite differences: the operator is py-pde's, the linear theory is exact, mass is conserved,
 and py-pde's own solver computes the same trajectory (issue 4, fd half)."""
 
-import copy
 import math
 
 import numpy as np
@@ -11,13 +10,12 @@ from scipy import sparse
 from scipy.sparse.linalg import eigsh, spsolve
 
 from reference_solvers import fd, fd_pypde
-from sphch import scene as scenes
 from sphch.run import simulate
 from sphch.scene import SceneError
 from sphch.thermo import FreeEnergy, WallLaw
 from sphch.wetting import contact_angle
 
-from .conftest import SCENES, make_scene
+from .conftest import droplet, make_scene, young_angle
 
 MIXED = {"left": "periodic", "right": "periodic", "bottom": "wall", "top": "free"}
 CORNERS = {"left": "wall", "right": "free", "bottom": "wall", "top": "wall"}
@@ -196,33 +194,6 @@ def test_pypde_keys_are_validated():
 
 
 # -- slow: wetting, the seed's periodic run, py-pde's compiled backend, convergence ------------
-
-# paper_droplet.toml's box [15, 35] x [0, 15] (0.99 in 0.01) with tanh edges of width 3 L0. The
-# pointwise box cannot be run at spacing L0/2 by any scheme: its one-cell jump drives c past 1
-# within t ~ 2e-4 (the log barrier is far too weak against the h^-4 biharmonic forcing), so the
-# droplet starts from the same box, smoothed.
-SMOOTH_BOX = "0.01 + 0.98*0.125*(1 + tanh((x - 15)/1.5))*(1 + tanh((35 - x)/1.5))*(1 + tanh((15 - y)/1.5))"
-
-
-def droplet(angle, law, spacing=0.5):
-    raw = copy.deepcopy(scenes.load(SCENES / "paper_droplet.toml").raw)
-    raw["initial"] = {"kind": "expression", "expr": SMOOTH_BOX}
-    raw["wall"].update(contact_angle=angle, law=law)
-    raw["domain"]["spacing"] = spacing
-    raw["time"]["outputs"] = [2500.0, 5000.0]
-    if law == "paper":
-        # f_w'(1) != 0 pulls c at the wall past the binodal (1 - c ~ 3e-3, f0'' ~ 80), beyond what
-        # the default S = max f0''(binodal)/2 stabilises: without this the steps shrink ~100-fold
-        raw["time"]["stabilization"] = 50.0
-    return scenes.validate(raw)
-
-
-def young_angle(sc):
-    """Young's law for the scene's wall energy: cos theta = (f_w(0) - f_w(1)) / sigma."""
-    fe = FreeEnergy.from_scene(sc)
-    wall = WallLaw.from_scene(sc, fe)
-    return math.degrees(math.acos(float(wall.fw(0.0) - wall.fw(1.0)) / fe.interface_tension))
-
 
 @pytest.mark.slow
 @pytest.mark.parametrize("law", ["cubic", "paper"])

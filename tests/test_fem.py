@@ -18,10 +18,10 @@ from skfem import Basis, ElementQuad1, ElementTriP1, MeshQuad1, MeshTri1
 
 from reference_solvers import fem
 from sphch import initial, run, schemes
-from sphch.scene import load, validate
+from sphch.scene import load
 from sphch.thermo import FreeEnergy, WallLaw
 
-from .conftest import SCENES, make_scene
+from .conftest import SCENES, droplet, make_scene, young_angle
 
 VARIANTS = [(e, m) for e in ("P1", "Q1") for m in ("lumped", "consistent")]
 BOUNDARIES = {
@@ -249,31 +249,6 @@ def test_run_reports_fem_through_the_cli_entry_point(tmp_path):
 
 
 # -- slow: wetting and the seed's runs --------------------------------------------------------
-
-# The droplet of paper_droplet.toml, its box [15, 35] x [0, 15] (0.99 in 0.01) with tanh edges
-# of width 3 L0: the same field as tests/test_fd.py uses, so fd and fem start alike. (The
-# pointwise box runs with lumped mass at L0, but its one-cell jump is no test of wetting.)
-SMOOTH_BOX = "0.01 + 0.98*0.125*(1 + tanh((x - 15)/1.5))*(1 + tanh((35 - x)/1.5))*(1 + tanh((15 - y)/1.5))"
-
-
-def droplet(angle: float, law: str, element: str = "P1"):
-    overrides = {"initial": {"kind": "expression", "expr": SMOOTH_BOX}, "fem": {"element": element}}
-    raw = dict(load(SCENES / "paper_droplet.toml").raw, **overrides)
-    raw["wall"] = dict(raw["wall"], contact_angle=angle, law=law)
-    raw["domain"] = dict(raw["domain"], spacing=0.5)
-    raw["time"] = dict(raw["time"], outputs=[2500.0, 5000.0])
-    if law == "paper":
-        # f_w'(1) != 0 holds c at the wall past the binodal, where f0'' ~ 80 exceeds the default S
-        raw["time"]["stabilization"] = 50.0
-    return validate(raw)
-
-
-def young_angle(scene) -> float:
-    """cos theta = (f_w(0) - f_w(1)) / sigma: the angle the scene's wall energy implies."""
-    fe = FreeEnergy.from_scene(scene)
-    wall = WallLaw.from_scene(scene, fe)
-    return math.degrees(math.acos(float(wall.fw(0.0) - wall.fw(1.0)) / fe.interface_tension))
-
 
 @pytest.mark.slow
 @pytest.mark.parametrize("law", ["cubic", "paper"])

@@ -79,8 +79,8 @@ def mode_rate(fields, times, mode, mean: float | None = None, first: int = 0, la
     return math.log(amp[last] / amp[first]) / (times[last] - times[first])
 
 
-def operator_spec(sweep: str, name: str = "t", extra: str = "") -> str:
-    """A study spec of spectral operator tasks on 16 x 16: milliseconds a task, exact to round-off."""
+def operator_spec(sweep: str, name: str = "t", extra: str = "", methods: str = '["spectral"]', size: int = 16) -> str:
+    """A study spec of operator tasks (by default spectral on 16 x 16: milliseconds a task, exact to round-off)."""
     return f"""
 [study]
 name = "{name}"
@@ -90,9 +90,9 @@ estimate_s = 1
 [[runs]]
 name = "grid"
 scene = "paper_periodic"
-methods = ["spectral"]
+methods = {methods}
 task = "studies.tasks.operators:operator_error"
-set = {{ "domain.size" = [16, 16] }}
+set = {{ "domain.size" = [{size}, {size}] }}
 sweep = {{ {sweep} }}
 {extra}
 """

@@ -238,3 +238,43 @@ def scenes_load(name, overrides):
     from sphch import scene as scenes
 
     return scenes.load(specs.SCENES / f"{name}.toml", overrides)
+
+
+GRID_SPEC = operator_spec('"domain.spacing" = [2.0, 1.0, 0.5, 0.25, 0.125]', methods='["fd", "spectral"]', size=32)
+
+
+def test_a_spectral_operator_at_round_off_is_exact_not_of_negative_order(tmp_path):
+    from studies.analyses import convergence
+    from studies.results import Results
+    from studies.store import Store
+    from studies.task import execute
+
+    study = specs.load(write_spec(tmp_path, GRID_SPEC))
+    done = {t.key: execute(t.func, t.params)[0] for t in study.tasks}
+    spectral = sorted((t for t in study.tasks if t.method == "spectral"),
+                      key=lambda t: -t.params["scene"]["domain"]["spacing"])
+    eps = np.finfo(float).eps
+    for t in spectral:
+        # lap_bound = 2 (pi/h)^2 and k^2 = 2 (2 pi/32)^2 on the diagonal mode, so the scale is eps (N/2)^4
+        n = 32 / t.params["scene"]["domain"]["spacing"]
+        assert done[t.key]["roundoff"]["biharmonic"] == pytest.approx(eps * (n / 2) ** 4, rel=1e-9)
+    errors = [done[t.key]["errors"]["biharmonic_rms"] for t in spectral]
+    # the premise: the exact operator's error grows with N, past any fixed floor (an order fit reads about -4)
+    assert errors[-1] > 1e-9 and orders([2.0, 1.0, 0.5, 0.25, 0.125], errors, 0.1)["fit"] < -3
+    page = convergence.build(study, Results(study.tasks, Store(tmp_path / "store"), done))
+    q = page.quantities.set_index(["quantity", "method"])
+    assert math.isnan(q.loc[("order_biharmonic", "spectral"), "value"])
+    assert q.loc[("order_biharmonic", "spectral"), "note"].startswith("exact to round-off")
+    assert q.loc[("order_biharmonic", "fd"), "value"] == pytest.approx(2.0, abs=0.05)  # (k h)^2 / 12: second order
+    bih = next(c.text for c in page.conclusions if "biharmonic" in c.text)
+    assert "spectral exact to round-off" in bih and "fd at order 2.00" in bih and "order -" not in bih
+
+
+def test_an_error_above_its_round_off_scale_still_gives_its_order():
+    h = np.array([2.0, 1.0, 0.5, 0.25])
+    scale = 1e-16 * (32 / h) ** 4  # a round-off scale growing like N^4, as a biharmonic's does
+    o = orders(h, 1e-4 * h**2, 0.1, 10 * scale)
+    assert o["fit"] == pytest.approx(2.0) and o["roundoff"] == 0
+    o = orders(h, 5 * scale, 0.1, 10 * scale)
+    assert math.isnan(o["fit"]) and o["roundoff"] == 4 and o["points"] == 0
+

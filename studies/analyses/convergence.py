@@ -31,18 +31,28 @@ OPTIONS = {
     "norm": Key(str, "rms", "error norm of the figures and orders: 'rms' or 'max'", one_of("rms", "max")),
     "asymptotic_tol": Key((int, float), 0.1, "the last two pairwise orders agree within this fraction: "
                           "the asymptotic range is reached", in_range(0, 1)),
-    "floor": Key((int, float), 1e-11, "errors below this are round-off; they give no order", in_range(0, None)),
+    "roundoff_factor": Key((int, float), 10, "an error below this many times the round-off scale its operator "
+                           "task recorded (eps (lap_bound / k^2)^p) is round-off: it gives no order",
+                           in_range(1, None)),
 }
+EXACT = "exact to round-off"
 
 
-def orders(h, e, tol: float, floor: float) -> dict:
-    """Observed order p of e ~ h^p: least-squares over all points, pairwise, and the asymptotic flag."""
+def orders(h, e, tol: float, floor=0.0) -> dict:
+    """Observed order p of e ~ h^p: least-squares over all points, pairwise, and the asymptotic flag.
+
+    ``floor`` (one value, or one per point): errors at or below it are round-off and give no order;
+    ``roundoff`` counts them, so that an operator exact at every point is told apart from a missing one.
+    """
     h, e = np.asarray(h, dtype=float), np.asarray(e, dtype=float)
+    floor = np.broadcast_to(np.asarray(floor, dtype=float), e.shape)
     keep = np.isfinite(e) & (e > floor)
+    roundoff = int(np.sum(np.isfinite(e) & ~keep))
     h, e = h[keep], e[keep]
     order = np.argsort(-h)
     h, e = h[order], e[order]
-    out = {"points": len(h), "fit": math.nan, "pairwise": [], "last": math.nan, "asymptotic": False}
+    out = {"points": len(h), "roundoff": roundoff, "fit": math.nan, "pairwise": [], "last": math.nan,
+           "asymptotic": False}
     if len(h) >= 2:
         out["fit"] = float(stats.linregress(np.log(h), np.log(e)).slope)
         out["pairwise"] = [float(math.log(e[i] / e[i + 1]) / math.log(h[i] / h[i + 1])) for i in range(len(h) - 1)]
@@ -57,13 +67,28 @@ def _err(run, op: str, norm: str) -> float:
     return run.summary.get("errors", {}).get(f"{op}_{norm}", math.nan) if run.ok else math.nan
 
 
+def _roundoff(run, op: str) -> float:
+    """The round-off scale of the run's operator (0 when its task recorded none: every error counts)."""
+    return run.summary.get("roundoff", {}).get(op, 0.0) if run.ok else 0.0
+
+
+def _note(o: dict, runs, factor: float) -> str:
+    """Why a fit gives no order: every error is round-off, a run did not end ok, or too few points."""
+    if o["points"] >= 2:
+        return ""
+    if o["roundoff"] and o["points"] == 0:
+        return f"{EXACT}: every error within {factor:g} eps (lap_bound / k^2)^p"
+    bad = [r.status_text() for r in runs if not r.ok]
+    return bad[0] if bad else "fewer than two errors above round-off"
+
+
 def _n(run) -> float:
     return run.scene["domain"]["size"][0] / run.scene["domain"]["spacing"]
 
 
 def build(study, results) -> Page:
     opts = study.options
-    norm, tol, floor = opts["norm"], opts["asymptotic_tol"], opts["floor"]
+    norm, tol, factor = opts["norm"], opts["asymptotic_tol"], opts["roundoff_factor"]
     rows, sections, order_table = [], [], []
     by_method = _resolution_runs(results)
 
@@ -77,18 +102,19 @@ def build(study, results) -> Page:
             ser.append({"label": name, "x": [_n(r) for r in runs], "y": es})
             data += [{"run": name, "N": _n(r), "spacing": h, "error": e, "status": r.status_text()}
                      for r, h, e in zip(runs, hs, es)]
-            o = orders(hs, es, tol, floor)
+            o = orders(hs, es, tol, [factor * _roundoff(r, op) for r in runs])
             order_table.append({"operator": op, "run": name, "fit order": o["fit"],
                                 "pairwise": ", ".join(f"{p:.2f}" for p in o["pairwise"]),
-                                "asymptotic": o["asymptotic"], "points": o["points"]})
+                                "asymptotic": o["asymptotic"], "points": o["points"],
+                                "at round-off": o["roundoff"]})
             ref = runs[0] if runs else None
             pending = bool(runs) and all(r.pending for r in runs)
-            note = "" if o["points"] >= 2 else _why_no_order(runs, floor)
+            note = _note(o, runs, factor)
             labels = {"method": ref.method if ref else name, "group": ref.labels["group"] if ref else ""}
             rows.append(row(f"order_{op}", o["fit"], None, note=note, pending=pending, **labels))
             finite = [e for e in es if math.isfinite(e)]
             rows.append(row(f"max_error_{op}", max(finite) if finite else math.nan, None,
-                            note="" if finite else _why_no_order(runs, floor), pending=pending, **labels))
+                            note="" if finite else note, pending=pending, **labels))
         figs.append(Figure(f"{op} error against N", figures.line_plot(
             ser, xlabel="nodes per side N", ylabel=f"relative {norm} error", logx=True, logy=True,
             lines=_slopes(ser)), pd.DataFrame(data)))
@@ -98,7 +124,9 @@ def build(study, results) -> Page:
         "(I + tau lap^2) x = (1 + tau k^4) u with tau = 1/k^4 through the method's own resolvent.",
         figures=tuple(figs),
         tables=(Table("Observed orders (e ~ h^p)", pd.DataFrame(order_table),
-                      f"Fit: least squares over every point above {floor:g}; pairwise: between neighbours, "
+                      f"Fit: least squares over every point above round-off ({factor:g} eps (lap_bound / k^2)^p "
+                      "for the p-th power of the Laplacian, p = 0 for the solve: the operator's amplification "
+                      "of one ulp in u at the highest mode the method resolves); pairwise: between neighbours, "
                       f"coarse to fine; asymptotic: the last two pairwise orders agree within {tol:.0%}."),)))
 
     support = sorted(results.select(group="support"), key=lambda r: r.labels["sph.support_radius"])
@@ -113,13 +141,13 @@ def build(study, results) -> Page:
                                     ser, xlabel="support radius / spacing", ylabel=f"relative {norm} error",
                                     logy=True), pd.DataFrame(data)),)))
 
-    sections.append(_disorder_section(results, norm, tol, floor, rows))
+    sections.append(_disorder_section(results, norm, tol, factor, rows))
     rows += [row("mass_leak", r.summary.get("mass_leak", math.nan) if r.ok else math.nan, r)
              for r in results.runs]
-    return Page(tuple(sections), quantities(rows), tuple(_conclusions(by_method, rows, norm, floor)))
+    return Page(tuple(sections), quantities(rows), tuple(_conclusions(by_method, rows, norm)))
 
 
-def _conclusions(by_method, rows, norm, floor) -> list[Conclusion]:
+def _conclusions(by_method, rows, norm) -> list[Conclusion]:
     out = []
     for op in OPERATORS:
         parts, errors = [], {}
@@ -130,12 +158,15 @@ def _conclusions(by_method, rows, norm, floor) -> list[Conclusion]:
                    and r.get("group") == (runs[0].labels["group"] if runs else "")}
             order, err = got[f"order_{op}"]["value"], got[f"max_error_{op}"]["value"]
             errors[name] = tuple(_err(r, op, norm) for r in sorted(runs, key=_n))
+            why = got[f"order_{op}"]["note"]
             if say.finite(order):
                 parts.append(f"{name} at order {order:.2f}")
-            elif say.finite(err) and err <= floor:
-                parts.append(f"{name} at round-off (largest error {err:.1e})")
+            elif why.startswith(EXACT):
+                worst = max((_err(r, op, norm) / _roundoff(r, op) for r in runs if _roundoff(r, op) > 0),
+                            default=math.nan)
+                parts.append(f"{name} {EXACT} (largest error {err:.1e}; at most {worst:.2g} times its "
+                             "round-off scale at any N)")
             else:
-                why = got[f"order_{op}"]["note"]
                 parts.append(f"{name}: order {say.NOT_MEASURED}" + (f" ({why})" if why else ""))
         same = [f"{b} and {a}" for a, b in figures.coinciding(
             [{"label": k, "x": np.arange(len(v)), "y": v} for k, v in errors.items()]).items()]
@@ -164,13 +195,6 @@ def _resolution_runs(results) -> dict:
     return out
 
 
-def _why_no_order(runs, floor) -> str:
-    bad = [r.status_text() for r in runs if not r.ok]
-    if bad:
-        return bad[0]
-    return f"fewer than two errors above the round-off floor {floor:g}"
-
-
 def _slopes(ser) -> list[dict]:
     """Reference slopes N^-2 and N^-4 through the first point of the first series."""
     for s in ser:
@@ -184,7 +208,7 @@ def _slopes(ser) -> list[dict]:
     return []
 
 
-def _disorder_section(results, norm, tol, floor, rows) -> Section:
+def _disorder_section(results, norm, tol, factor, rows) -> Section:
     runs = results.select(group="disorder") + [r for r in results.select(group="n")]
     levels = sorted({r.scene["sph"]["disorder"] for r in runs})
     figs, table = [], []
@@ -193,11 +217,12 @@ def _disorder_section(results, norm, tol, floor, rows) -> Section:
         for d in levels:
             at = [r for r in runs if r.scene["sph"]["disorder"] == d]
             ns = sorted({_n(r) for r in at})
-            mean, lo, hi = [], [], []
+            mean, lo, hi, floor = [], [], [], []
             for n in ns:
                 es = np.array([_err(r, op, norm) for r in at if _n(r) == n])
                 es = es[np.isfinite(es)]
                 m, half = _mean_ci(es)
+                floor.append(factor * max((_roundoff(r, op) for r in at if _n(r) == n), default=0.0))
                 mean.append(m)
                 lo.append(m - half)
                 hi.append(m + half)
@@ -208,7 +233,7 @@ def _disorder_section(results, norm, tol, floor, rows) -> Section:
             table.append({"operator": op, "disorder": d, "fit order": o["fit"],
                           "pairwise": ", ".join(f"{p:.2f}" for p in o["pairwise"]), "asymptotic": o["asymptotic"]})
             pending = bool(at) and all(r.pending for r in at)
-            note = "" if o["points"] >= 2 else _why_no_order(at, floor)
+            note = _note(o, at, factor)
             rows.append(row(f"order_{op}_disordered", o["fit"], None, note=note, pending=pending, method="sph",
                             **{"sph.disorder": d}))
         figs.append(Figure(f"SPH {op} error against N, by disorder", figures.line_plot(

@@ -19,6 +19,13 @@ Also measured: the mass leak of the method's Lmu *as assembled* (``Discretizatio
 for SPH before ``lap`` removes the weighted mean), max over random fields v of
 |sum_i W_i (Lmu v)_i| / sum_i W_i |(Lmu v)_i|. A conservative operator has zero column sums of
 W Lmu, so this is round-off; a projection would hide any leak from the mass of a run.
+
+Each operator's round-off scale is recorded beside its error (``roundoff``): a relative error
+of one ulp in u reaches the highest mode the method resolves and is amplified there by the
+operator's symbol, so applying the p-th power of the Laplacian leaves eps (lap_bound / k^2)^p
+relative to the exact k^(2p) u (p = 1 Laplacian, 2 biharmonic). The resolvent damps high modes
+instead of amplifying them, so its scale is eps. An exact operator's error grows with N like this
+scale; fitted as an order it reads as a negative one.
 """
 
 from __future__ import annotations
@@ -77,9 +84,13 @@ def _operator_error(scene: dict, method: str, mode: int) -> tuple[dict, dict]:
     out = {}
     for name, approx, exact in (("laplacian", lap, -k2 * u), ("biharmonic", bih, k2**2 * u), ("solution", sol, u)):
         out[f"{name}_max"], out[f"{name}_rms"] = _errors(approx, exact, W)
+    eps = float(np.finfo(float).eps)
+    roundoff = {"laplacian": eps * disc.lap_bound / k2, "biharmonic": eps * (disc.lap_bound / k2) ** 2,
+                "solution": eps}
     finite = all(math.isfinite(v) for v in out.values())
     summary = {"status": "ok" if finite else "failed", "reason": "" if finite else "non-finite operator values",
-               "errors": out, "mass_leak": mass_leak(disc), "nodes": disc.n, "spacing": sc.spacing, "setup_s": setup,
+               "errors": out, "roundoff": roundoff, "mass_leak": mass_leak(disc), "nodes": disc.n,
+               "spacing": sc.spacing, "setup_s": setup,
                "solver_stats": {k: v for k, v in disc.stats.items() if isinstance(v, (int, float, str))},
                "scene_digest": sc.digest()}
     return summary, {}

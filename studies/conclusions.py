@@ -30,6 +30,12 @@ def prose(items: list[str], conj: str = "and") -> str:
     return ", ".join(items[:-1]) + f" {conj} " + items[-1]
 
 
+def scene_of(runs: list[Run]) -> str:
+    """The scene the runs share, for a sentence rating accuracy per cost on it ("" if they differ)."""
+    names = {r.labels.get("scene", "") for r in runs}
+    return names.pop() if len(names) == 1 else ""
+
+
 def cpu_seconds(runs: list[Run]) -> float:
     """CPU time of the distinct runs (a run two groups share is paid once); NaN if none recorded it."""
     seen, total, any_ = set(), 0.0, False

@@ -61,7 +61,7 @@ def linked_conclusions(page: Page, gates: list[dict]) -> list[dict]:
     titles = {f.title for s in page.sections for f in s.figures}
     out = []
     for c in page.conclusions:
-        out.append({"text": c.text, "figure": c.figure if c.figure in titles else "",
+        out.append({"text": c.text, "scene": c.scene, "figure": c.figure if c.figure in titles else "",
                     "figure_id": anchor("fig", c.figure) if c.figure in titles else "",
                     "gates": [{"name": g["name"], "status": g["status"], "id": anchor("gate", g["name"])}
                               for g in gates if g["quantity"] in c.quantities]})
@@ -111,7 +111,10 @@ def write_study(out: Path, study: Study, page: Page, gates: list[dict], runs: pd
             ("pending" if "pending" in gate_counts else "pass"),
             "invariant_counts": inv_counts, "cost_s": cost, "wall_s": wall, "estimate_s": study.estimate_s,
             "generated": prov["date"], "digest": digest,
-            "reduced": study.reduced, "conclusions": [c.text for c in page.conclusions]}
+            "reduced": study.reduced, "conclusions": [c.text for c in page.conclusions],
+            "scenes": sorted({t.labels["scene"] for t in study.tasks}),
+            "per_cost": [{"scene": c["scene"], "text": c["text"], "figure_id": c["figure_id"]}
+                         for c in linked_conclusions(page, gates) if c["scene"]]}
     atomic_write(folder / "page.json", json.dumps(meta, indent=1).encode())
     return meta
 
@@ -126,9 +129,26 @@ def write_index(out: Path) -> Path:
         if (out / f"{meta.get('name')}.html").exists():
             pages.append(meta)
     html = ENV.get_template("index.html.j2").render(title="sphch studies", prov=header(), pages=pages,
-                                                    bench=(out / "bench.html").exists())
+                                                    scenes=per_scene(pages), bench=(out / "bench.html").exists())
     atomic_write(out / "index.html", html.encode())
     return out / "index.html"
+
+
+def per_scene(pages: list[dict]) -> list[dict]:
+    """Every scene a study ran, with the sentences that rate its methods' accuracy against their cost.
+
+    A scene no study rates says so and names the studies that ran it, so that a missing answer reads
+    as missing, never as silence.
+    """
+    scenes = {}
+    for p in pages:
+        for name in p.get("scenes", []):
+            scenes.setdefault(name, {"scene": name, "sentences": [], "studies": []})["studies"].append(p["title"])
+        for c in p.get("per_cost", []):
+            scenes.setdefault(c["scene"], {"scene": c["scene"], "sentences": [], "studies": []})["sentences"].append(
+                {"text": c["text"], "href": f"{p['name']}.html" + (f"#{c['figure_id']}" if c["figure_id"] else ""),
+                 "study": p["title"]})
+    return sorted(scenes.values(), key=lambda s: (not s["sentences"], s["scene"]))
 
 
 def read_meta(out: Path, name: str) -> dict | None:

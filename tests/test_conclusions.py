@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from types import SimpleNamespace
 
+import numpy as np
 import pandas as pd
 
 from studies import conclusions as say
@@ -109,3 +110,141 @@ def test_the_page_opens_with_its_conclusions_linked_to_figure_and_gate(tmp_path)
     assert 'href="bench.html"' not in index  # linked once `make bench` has written it
     (tmp_path / "bench.html").write_text("<html></html>")
     assert 'href="bench.html"' in report.write_index(tmp_path).read_text()
+
+
+def field_run(method, c0, field, energy=(30.0, 20.0)):
+    """A finished free-surface run whose last field is ``field`` (50 x 50 cells of side 1)."""
+    from sphch import scene as scenes
+
+    from .conftest import SCENES
+
+    r = fake_run(method, **{"initial.c0": c0})
+    r.scene = scenes.load(SCENES / "paper_free_surface.toml", {"initial.c0": c0, "time.t_end": 5000}).data
+    r.summary.update(times=[4000.0, 5000.0], energy=list(energy))
+    r.arrays = {"c": np.array([field, field])}
+    return r
+
+
+def drops(*centres, radius=12.0, n=50):
+    """c = 1 in discs of ``radius`` about the centres (a centre on a corner draws a quarter disc)."""
+    y, x = np.mgrid[0:n, 0:n] + 0.5
+    inside = np.zeros((n, n), dtype=bool)
+    for cx, cy in centres:
+        inside |= np.hypot(x - cx, y - cy) < radius
+    return np.where(inside, 0.98, 0.02)
+
+
+def test_several_drops_at_the_end_are_a_run_not_finished_not_a_shape():
+    from studies.analyses import free_surface
+
+    two = field_run("fd", 0.2, drops((0, 0), (50, 50)), energy=(27.41, 20.93))
+    one = field_run("fd", 0.13, drops((0, 0)))
+    assert free_surface.final_shape(two) == "other" and free_surface.final_shape(one) == "disc"
+    assert free_surface.unfinished(two) == "2 interfaces, F 27.41 at t = 4000 -> 20.93 at 5000"
+    assert free_surface.unfinished(one) == ""
+    opts = {"thresholds": [1 / (4 * math.pi), 1 - 1 / (4 * math.pi)], "reference": "fd"}
+    got = free_surface._conclusions([two, one], [two, one], opts)
+    # 0.13 lies between the thresholds: layers predicted, a disc reached; 0.2 is not counted
+    assert "fd at 0 of 1 finished c0 (off: 0.13: disc)" in got[0].text
+    assert got[1].text.startswith("Not finished by t = 5000, so not compared with eq. (30): fd at c0 = 0.2 (2 "
+                                  "interfaces")
+    assert "Uniform" not in got[0].text
+    flat = field_run("fd", 0.1, np.full((50, 50), 0.1))
+    got = free_surface._conclusions([flat], [flat], opts)
+    # the paper's free energy (kT = 0.21, omega = 1): f0'' = 0 at c = 1/2 -+ sqrt(1/4 - kT/(2 omega))
+    half = math.sqrt(0.25 - 0.21 / 2)
+    assert f"outside the spinodal {0.5 - half:.4f} < c0 < {0.5 + half:.4f}" in got[0].text
+
+
+def ladder_run(method, spacing, tol, wall, group="ladder"):
+    r = fake_run(method, scene="paper_periodic", **{"domain.spacing": spacing, "time.tolerance": tol})
+    r.labels["group"] = group
+    r.summary["wall_time_s"] = wall
+    return r
+
+
+def test_work_precision_names_the_cheapest_method_at_the_error_every_method_reaches():
+    from studies.analyses import work_precision
+
+    points = {("spectral", 1.0, 1e-3): (0.05, 1.0), ("spectral", 1.0, 1e-4): (0.01, 3.0),
+              ("fd", 1.0, 1e-3): (0.2, 0.5), ("fd", 0.5, 1e-4): (0.04, 2.0),
+              ("sph", 1.0, 1e-3): (0.3, 4.0), ("sph", 0.5, 1e-4): (0.08, 10.0), ("sph", 2.0, 1e-2): (1.5, 0.1)}
+    ladder = [ladder_run(m, h, tol, w) for (m, h, tol), (_, w) in points.items()]
+    errors = {r.task.key: e for r, (e, _) in zip(ladder, points.values())}
+    ref = ladder_run("spectral", 0.5, 1e-5, 30.0, group="reference")
+    got = work_precision.cheapest(ladder, [ref], "T", errors)
+    # no run beats fd at 0.5 s, spectral at 1 s, fd at 2 s, spectral at 3 s on both cost and error; sph's
+    # 0.1 s run is cheaper still but as far off as the field's own spread (error 1.5), so it is no contender
+    assert len(got) == 1 and got[0].scene == "paper_periodic"
+    assert got[0].text.startswith("T, field error against spectral spacing=0.5 tolerance=1e-05: most accurate for "
+                                  "the cost fd from 0.5 s, then spectral from 1 s, then fd from 2 s, then spectral "
+                                  "from 3 s (the runs no other run beats on both wall time and error: fd 0.5 s, "
+                                  "spacing=1.0 tolerance=0.001, error 0.2; spectral 1 s,")
+    # the error every method reaches is sph's best, 0.08: spectral meets it at 1 s, fd at 2 s, sph at 10 s
+    assert got[0].text.endswith("To reach 0.08, the smallest error every line reaches, spectral is the cheapest, "
+                                "2 times cheaper than fd; the cheapest run of each there: spectral 1 s (spacing=1.0 "
+                                "tolerance=0.001); fd 2 s (spacing=0.5 tolerance=0.0001); sph 10 s (spacing=0.5 "
+                                "tolerance=0.0001).")
+    assert got[0].figure == "T: field error against wall time"
+    errors[ladder[-2].task.key] = math.nan  # sph's better run lost: its best is now 0.3
+    assert "To reach 0.3, " in work_precision.cheapest(ladder, [ref], "T", errors)[0].text
+
+
+def stability_run(method, scheme, spacing, status="ok", group="limit", **summary):
+    r = fake_run(method, status=status, **{"domain.spacing": spacing})
+    r.labels["group"] = group
+    r.scene = {"time": {"scheme": scheme}, "domain": {"spacing": spacing}}
+    r.task.params = {"high": 1e4}
+    r.summary.update(summary)
+    return r
+
+
+def test_stability_conclusions_quote_the_ratios_verdicts_and_breakages_given():
+    from studies.analyses import stability
+    from studies.analyses.common import row
+
+    limit = [stability_run("fd", "explicit-euler", 1.0, ratio=0.99), stability_run("fd", "explicit-euler", 0.5,
+                                                                                     ratio=1.01),
+             stability_run("sph", "explicit-euler", 1.0, ratio=0.8),
+             stability_run("sph", "explicit-euler", 0.5, status="failed"),
+             stability_run("fd", "semi-implicit", 1.0, verdict="stable at every step tried"),
+             stability_run("sph", "semi-implicit", 1.0, verdict="unstable", ratio=64.0)]
+    got = stability._limit_conclusions(limit)
+    assert got[0].text == ("Explicit Euler's largest stable dt over the limit `sphch info` predicts, at spacing 1 "
+                           "and 0.5: fd 0.99 to 1.01; sph 0.8 (1 of 2 not measured) (1: the prediction is the "
+                           "limit).")
+    assert got[1].text == ("semi-implicit: stable at every step tried (up to 10000 times the explicit limit) for fd; "
+                           "sph up to 64 times the explicit limit.")
+    assert got[0].figure == "Largest stable dt against spacing" and got[0].quantities == ("dt_ratio",)
+    case = [stability_run("fd", "semi-implicit", 1.0, group="deep"),
+            stability_run("sph", "semi-implicit", 1.0, group="deep", status="failed"),
+            stability_run("spectral", "semi-implicit", 1.0, group="deep")]
+    rows = [row("lagging_dynamics", 1.0 if r.method == "spectral" else 0.0, r) for r in case]
+    results = SimpleNamespace(select=lambda group: [r for r in case if r.labels["group"] == group])
+    got = stability._hard_conclusions(results, ["deep"], rows)
+    assert got[0].text == ("deep: breaks sph spacing=1.0 (failed: GMRES did not converge); 2 runs ended ok; lagging "
+                           "(ended ok, yet not separated five separation times in) in spectral spacing=1.0.")
+    assert got[0].figure == "deep: Omega(t)"
+
+
+def test_the_index_answers_per_scene_or_says_there_is_no_answer(tmp_path):
+    from studies.spec import Study
+    from studies.task import Task
+
+    from .test_report import _page
+
+    tasks = tuple(Task("studies.tasks.simulation:simulate", {"method": "fd", "scene": {}},
+                       {"group": "g", "method": "fd", "scene": s}) for s in ("paper_periodic", "paper_wall_box"))
+    study = Study("demo", "Demo", "A page.", "coarsening", 1.0, {}, tasks, (), False, str(tmp_path / "demo.toml"), {})
+    page = _page()
+    page = Page(page.sections, page.quantities, (Conclusion("spectral is the cheapest.", "Omega(t)", (),
+                                                            scene="paper_periodic"),
+                                                 Conclusion("A sentence on no scene.")))
+    report.write_study(tmp_path, study, page, [], _runs(), digest="d")
+    index = report.write_index(tmp_path).read_text()
+    part = " ".join(index[index.index('id="per-scene"'):index.index("<h2>Conclusions</h2>")].split())
+    assert '<b>paper_periodic</b>: spectral is the cheapest. <span class="meta">(<a href="demo.html#fig-omega-t">Demo' \
+           in part
+    assert "<b>paper_wall_box</b>: no study measures an error against a reference with its cost on this scene " \
+           "(run by Demo)" in part
+    assert "A sentence on no scene." not in part and "A sentence on no scene." in index

@@ -97,7 +97,7 @@ def _conclusions(runs, opts, window, eps_window, rows) -> list[Conclusion]:
     else:
         text = f"Agreement with {ref} over {span}: {say.NOT_MEASURED} (no run shares output times with a {ref} run)."
     out.append(Conclusion(text, "epsilon(t) against " + ref + ", " + OMEGAS[1][1],
-                          ("max_epsilon_contour", "max_epsilon_canny")))
+                          ("max_epsilon_contour", "max_epsilon_canny"), scene=say.scene_of(runs)))
     exps = {label(r): _value(rows, "exponent_contour", r) for r in runs}
     have, missing = say.ranked(exps)
     if have:

@@ -9,6 +9,8 @@ import math
 import pandas as pd
 
 from sphch import metrics
+from sphch import scene as scenes
+from sphch.thermo import FreeEnergy
 from sphch.validation import Key
 
 from .. import conclusions as say
@@ -35,8 +37,34 @@ def final_shape(run) -> str | None:
     if not run.has_data or "c" not in run.arrays or len(run.arrays["c"]) == 0:
         return None
     sc = run.scene
-    per = (sc["domain"]["boundary"]["left"] == "periodic", sc["domain"]["boundary"]["bottom"] == "periodic")
-    return metrics.interface_shape(run.arrays["c"][-1], sc["output"]["sample_spacing"], per)
+    return metrics.interface_shape(run.arrays["c"][-1], sc["output"]["sample_spacing"], _periodic(sc))
+
+
+def _periodic(sc: dict) -> tuple[bool, bool]:
+    return sc["domain"]["boundary"]["left"] == "periodic", sc["domain"]["boundary"]["bottom"] == "periodic"
+
+
+def _spinodal(sweep) -> tuple[float, float]:
+    """The spinodal of the sweep's free energy (a c0 sweep varies c0 alone, so one run's scene speaks for all)."""
+    return FreeEnergy.from_scene(scenes.validate(sweep[0].scene, "<study>")).spinodal
+
+
+def unfinished(run) -> str:
+    """Why the run's final field is no equilibrium of eqs. (29)-(30), or "" if it may be one.
+
+    Several separate interfaces that do not all span the box are several domains still coarsening:
+    merging two (or ripening one into the other) shortens the interface, so such a field is never
+    the minimum eq. (30) compares; the energy of the last output interval shows it still falling.
+    """
+    if final_shape(run) != "other":
+        return ""
+    sc = run.scene
+    n = len(metrics.contours(run.arrays["c"][-1], sc["output"]["sample_spacing"], _periodic(sc)))
+    t, energy = run.summary.get("times", []), run.summary.get("energy", [])
+    text = f"{n} interfaces"
+    if len(t) >= 2 and len(energy) >= 2:
+        text += f", F {energy[-2]:.4g} at t = {t[-2]:g} -> {energy[-1]:.4g} at {t[-1]:g}"
+    return text
 
 
 def build(study, results) -> Page:
@@ -62,20 +90,33 @@ def _conclusions(sweep, every, opts) -> list[Conclusion]:
     out = []
     methods = list(dict.fromkeys(r.method for r in sweep))
     shapes = {(r.method, r.labels["initial.c0"]): final_shape(r) for r in sweep}
+    late = {(r.method, r.labels["initial.c0"]): unfinished(r) for r in sweep}
     if sweep:
         parts = []
         for m in methods:
             mine = [(c0, s) for (mm, c0), s in sorted(shapes.items()) if mm == m]
-            got = [(c0, s) for c0, s in mine if s is not None]
+            got = [(c0, s) for c0, s in mine if s is not None and not late[(m, c0)]]
             hits = sum(s == predicted(c0, thr) for c0, s in got)
             miss = [f"{c0:g}: {s}" for c0, s in got if s != predicted(c0, thr)]
-            part = f"{m} at {hits} of {len(got)} c0" + (f" (off: {', '.join(miss)})" if miss else "")
-            if len(got) < len(mine):
-                part += f", {len(mine) - len(got)} c0 {say.NOT_MEASURED}"
+            part = f"{m} at {hits} of {len(got)} finished c0" + (f" (off: {', '.join(miss)})" if miss else "")
+            if sum(s is None for _, s in mine):
+                part += f", {sum(s is None for _, s in mine)} c0 {say.NOT_MEASURED}"
             parts.append(part)
-        out.append(Conclusion("The final shape matches eq. (30)'s prediction (layers for "
-                              f"{thr[0]:.4f} < c0 < {thr[1]:.4f}, else a disc) for " + "; ".join(parts) + ".",
-                              "Final fields across c0", ("matches_prediction", "layers_at_0.4")))
+        lo, hi = _spinodal(sweep)
+        text = (f"The final shape matches eq. (30)'s prediction (layers for {thr[0]:.4f} < c0 < {thr[1]:.4f}, "
+                "else a disc) for " + "; ".join(parts) + ".")
+        if "uniform" in shapes.values():
+            text += (f" Uniform: no decomposition, as for any c0 outside the spinodal {lo:.4f} < c0 < {hi:.4f}, "
+                     "where the initial fluctuation decays.")
+        out.append(Conclusion(text, "Final fields across c0", ("matches_prediction", "layers_at_0.4")))
+        if any(late.values()):
+            t_end = max(r.scene["time"]["t_end"] for r in sweep)
+            out.append(Conclusion(
+                f"Not finished by t = {t_end:g}, so not compared with eq. (30): "
+                + "; ".join(f"{m} at c0 = {c0:g} ({why})" for (m, c0), why in late.items() if why)
+                + ". Several interfaces that do not all span the box are several domains still coarsening "
+                "(the energy still falls), not an equilibrium: these runs need a longer t_end.",
+                "Final fields across c0", ("matches_prediction",)))
         parts = []
         for m in methods:
             if m == ref:
@@ -93,7 +134,7 @@ def _conclusions(sweep, every, opts) -> list[Conclusion]:
         ref_cost = say.cost([r for r in sweep if r.method == ref])
         if parts:
             out.append(Conclusion(f"Against {ref}'s shapes ({ref_cost} for its sweep): " + "; ".join(parts) + ".",
-                                  "Final fields across c0", ("shape_disagreements",)))
+                                  "Final fields across c0", ("shape_disagreements",), scene=say.scene_of(sweep)))
     else:
         out.append(Conclusion(f"Shape against c0: {say.NOT_MEASURED} (no c0 sweep in this study)."))
     out.append(Conclusion(say.outcome(every, label) + " " + say.health(every, label),
@@ -111,9 +152,12 @@ def _shape_section(sweep, opts, rows) -> Section:
         shape = final_shape(r)
         shape_of[(r.method, c0)] = shape
         expect = predicted(c0, thr)
+        late = unfinished(r)
         table.append({"method": r.method, "c0": c0, "predicted (eq. 30)": expect,
-                      "final shape": shape or r.status_text(), "t_end": r.scene["time"]["t_end"]})
-        rows.append(row("matches_prediction", math.nan if shape is None else float(shape == expect), r))
+                      "final shape": shape or r.status_text(), "t_end": r.scene["time"]["t_end"],
+                      "not finished": late})
+        rows.append(row("matches_prediction", math.nan if shape is None or late else float(shape == expect), r,
+                        note=f"not finished: {late}" if late else ""))
         if abs(c0 - 0.4) < 1e-12:
             rows.append(row("layers_at_0.4", math.nan if shape is None else float(shape == "layers"), r))
     ref = opts["reference"]
@@ -128,10 +172,12 @@ def _shape_section(sweep, opts, rows) -> Section:
         rows.append(row("shape_disagreements", value, None, note=note, pending=pending, method=m, against=ref))
     finals = sorted(sweep, key=lambda r: (methods.index(r.method), r.labels["initial.c0"]))
     png, data = _final_grid(finals, methods, c0s)
+    lo, hi = _spinodal(sweep)
     text = ("The final field of every run of the c0 sweep, its shape by the c = 1/2 contour (layers: every "
-            "contour joins opposite sides; disc: one contour that does not; uniform: no contour), and the "
-            f"seed's prediction: layers for {thr[0]:.4f} < c0 < {thr[1]:.4f}. Outside the spinodal "
-            "(0.1192 < c0 < 0.8808 for the paper's free energy) a +-5e-4 fluctuation does not decompose at all, "
+            "contour joins opposite sides; disc: one contour that does not; uniform: no contour; other: several "
+            "contours not all spanning, i.e. several domains still coarsening, so the run has not finished), and "
+            f"the seed's prediction: layers for {thr[0]:.4f} < c0 < {thr[1]:.4f}. Outside the spinodal "
+            f"({lo:.4f} < c0 < {hi:.4f} for this free energy) a small fluctuation does not decompose at all, "
             "so those runs stay uniform: the seed's criterion compares equilibria, not whether one is reached.")
     return Section("Equilibrium shape against c0 (eqs. 29-30)", text,
                    figures=(Figure("Final fields across c0", png, pd.DataFrame(data)),),

@@ -17,8 +17,9 @@ from sphch import scene as scenes
 from sphch.scene import Key
 from sphch.thermo import FreeEnergy
 
+from .. import conclusions as say
 from .. import figures
-from ..page import Figure, Page, Section, Table, quantities
+from ..page import Conclusion, Figure, Page, Section, Table, quantities
 from .common import BASE_LABELS, label, max_epsilon, row, series, status_notes
 
 BISECTION = "studies.tasks.stability:largest_stable_dt"
@@ -48,18 +49,96 @@ def _point(run) -> tuple:
 
 def build(study, results) -> Page:
     opts = study.options
-    rows, sections = [], []
+    rows, sections, said = [], [], []
     limit = [r for r in results.runs if r.task.func == BISECTION]
     if limit:
         sections.append(_limit_section(limit, rows))
+        said += _limit_conclusions(limit)
     skip = {*(r.labels["group"] for r in limit), *opts["safeguards"]}
     groups = list(dict.fromkeys(r.labels["group"] for r in results.runs if r.labels["group"] not in skip))
     if groups:
         sections.append(_hard_section(results, groups, opts, rows))
+        said += _hard_conclusions(results, groups, rows)
     guards = [g for g in opts["safeguards"] if results.select(group=g)]
     if guards:
         sections.append(_safeguard_section(results, guards))
-    return Page(tuple(sections), quantities(rows))
+        said += [_safeguard_conclusion(results.select(group=g), g) for g in guards]
+    if not said:
+        said.append(Conclusion(f"Stability: {say.NOT_MEASURED} (this study has no runs)."))
+    return Page(tuple(sections), quantities(rows), tuple(said))
+
+
+def _limit_conclusions(runs) -> list[Conclusion]:
+    """The explicit limit against its prediction per method; the semi-implicit schemes' limits."""
+    out, figure = [], "Largest stable dt against spacing"
+    explicit = [r for r in runs if r.scene["time"]["scheme"] == "explicit-euler"]
+    if explicit:
+        ratios = {}
+        for r in explicit:
+            ratios.setdefault(r.method, []).append(r.summary.get("ratio", math.nan) if r.ok else math.nan)
+        parts = []
+        for m, v in ratios.items():
+            got = [x for x in v if say.finite(x)]
+            if not got:
+                parts.append(f"{m} {say.NOT_MEASURED}")
+            else:
+                parts.append(f"{m} {min(got):.3g}" + (f" to {max(got):.3g}" if max(got) > min(got) else "")
+                             + (f" ({len(v) - len(got)} of {len(v)} {say.NOT_MEASURED})" if len(got) < len(v) else ""))
+        spacings = sorted({r.scene["domain"]["spacing"] for r in explicit}, reverse=True)
+        out.append(Conclusion("Explicit Euler's largest stable dt over the limit `sphch info` predicts, at spacing "
+                              + say.prose([f"{h:g}" for h in spacings]) + ": " + "; ".join(parts)
+                              + " (1: the prediction is the limit).", figure, ("dt_ratio",)))
+    for scheme in dict.fromkeys(r.scene["time"]["scheme"] for r in runs if r not in explicit):
+        mine = [r for r in runs if r.scene["time"]["scheme"] == scheme]
+        free = [r.method for r in mine if r.ok and r.summary.get("verdict") == "stable at every step tried"]
+        bound = [f"{r.method} up to {r.summary.get('ratio', math.nan):.3g} times the explicit limit" for r in mine
+                 if r.ok and r.method not in free]
+        bad = [f"{r.method} ({r.status_text()})" for r in mine if not r.ok]
+        top = max((r.task.params.get("high", math.nan) for r in mine), default=math.nan)
+        parts = ([f"stable at every step tried (up to {say.num(top, 'g')} times the explicit limit) for "
+                  + say.prose(free)] if free else []) + bound + ([f"{say.NOT_MEASURED} for " + say.prose(bad)]
+                                                                  if bad else [])
+        out.append(Conclusion(f"{scheme}: " + "; ".join(parts) + ".", figure, ("stable_at_every_step_tried",)))
+    return out
+
+
+def _hard_conclusions(results, groups, rows) -> list[Conclusion]:
+    """Per hard case: which methods it breaks, and how (detectably, silently, or by lagging)."""
+    flagged = {q: {(r["group"], r["method"], _coords(r)) for r in rows if r["quantity"] == q and r["value"] == 1}
+               for q in ("silent_failure", "lagging_dynamics")}
+    out = []
+    for g in groups:
+        runs = results.select(group=g)
+        broke = [f"{label(r)} ({r.status_text()})" for r in runs if not r.ok and not r.pending]
+        key = {label(r): (g, r.method, _point(r)) for r in runs}
+        silent = [n for n, k in key.items() if k in flagged["silent_failure"]]
+        lagging = [n for n, k in key.items() if k in flagged["lagging_dynamics"]]
+        pending = [label(r) for r in runs if r.pending]
+        if broke:
+            text = f"{g}: breaks " + "; ".join(broke) + f"; {len(runs) - len(broke) - len(pending)} runs ended ok"
+        else:
+            text = f"{g}: every one of the {len(runs) - len(pending)} computed runs ended ok"
+        if silent:
+            text += "; a silent failure (ok, but c left (0, 1) or the energy is not finite) in " + say.prose(silent)
+        if lagging:
+            text += "; lagging (ended ok, yet not separated five separation times in) in " + say.prose(lagging)
+        if pending:
+            text += f"; pending: {say.prose(pending)}"
+        out.append(Conclusion(text + ".", f"{g}: Omega(t)", ("survived", "silent_failure", "lagging_dynamics")))
+    return out
+
+
+def _coords(quantity_row: dict) -> tuple:
+    return tuple(sorted((k, v) for k, v in quantity_row.items()
+                        if k not in ("quantity", "value", "pending", "note", *BASE_LABELS)))
+
+
+def _safeguard_conclusion(runs, group) -> Conclusion:
+    """What switching the safeguard costs: wall time and rejected steps of every run of its group."""
+    parts = [f"{label(r)} {say.num(r.summary.get('wall_time_s'), '.3g', ' s')}, "
+             f"{r.summary.get('steps', say.NOT_MEASURED)} steps ({r.summary.get('rejected_steps', 0)} rejected), "
+             f"{r.status_text()}" for r in runs]
+    return Conclusion(f"{group}: " + "; ".join(parts) + ".", "", ())
 
 
 def _limit_section(runs, rows) -> Section:

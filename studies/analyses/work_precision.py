@@ -17,8 +17,9 @@ import pandas as pd
 
 from sphch.validation import Key, in_range
 
+from .. import conclusions as say
 from .. import figures
-from ..page import Figure, Page, Section, Table, quantities
+from ..page import Conclusion, Figure, Page, Section, Table, quantities
 from .common import aligned, label, row, status_notes
 
 
@@ -34,6 +35,10 @@ OPTIONS = {
     "t_from": Key((int, float), 0.0, "errors are measured at outputs from this time on", in_range(0, None)),
 }
 LADDER_KEYS = ("time.tolerance", "time.dt")
+RESOLUTION_KEYS = ("domain.spacing",)  # a competitor's own ladder too: the conclusion picks its best point
+# a relative field error of 1 is as far from the reference as the field's own spread: such a run has not
+# followed the dynamics at all, so being the cheapest of those says nothing about accuracy
+USEFUL = 1.0
 
 
 def field_error(run, ref, t_from: float) -> float:
@@ -69,19 +74,98 @@ def _line(run) -> str:
 
 def build(study, results) -> Page:
     opts = study.options
-    sections, rows = [], []
+    sections, rows, said = [], [], []
     for pair in opts["pairs"]:
         ladder = [r for g in pair["ladder"] for r in results.select(group=g)]
         if ladder:
-            sections.append(_pair_section(ladder, results.select(group=pair["reference"]), pair["title"],
-                                          pair["reference"], opts["t_from"], rows))
-    return Page(tuple(sections), quantities(rows))
+            refs = results.select(group=pair["reference"])
+            errors = {}
+            sections.append(_pair_section(ladder, refs, pair["title"], pair["reference"], opts["t_from"], rows,
+                                          errors))
+            said += cheapest(ladder, refs, pair["title"], errors, group=len(pair["ladder"]) > 1)
+    if not said:
+        said.append(Conclusion(f"Error against cost: {say.NOT_MEASURED} (no ladder group of this study has runs)."))
+    return Page(tuple(sections), quantities(rows), tuple(said))
 
 
-def _pair_section(ladder, refs, title_, ref_name, t_from, rows) -> Section:
+def _reference(run, refs):
+    """The reference run a ladder run is compared with: its own method's, else the group's first."""
+    return next((x for x in refs if x.method == run.method), refs[0] if refs else None)
+
+
+def cheapest(ladder, refs, title: str, errors: dict, group: bool = False) -> list[Conclusion]:
+    """Which competitor reaches a common field error at the least wall time, one sentence per reference run.
+
+    A competitor is a line of the figure with its spacings merged (a method, or a scheme); the target is
+    the smallest field error every competitor reaches, so each has a run that meets it and the costs
+    compare like with like. Errors against different reference runs are never compared. ``errors``: the
+    field error of each ladder run, by task key; ``group``: name each competitor's group too.
+    """
+    out = []
+    by_ref = {}
+    for r in ladder:
+        ref = _reference(r, refs)
+        by_ref.setdefault(ref.task.key if ref else None, (ref, []))[1].append(r)
+    for ref, mine in by_ref.values():
+        points = {}
+        for r in mine:
+            wall = r.summary.get("wall_time_s", math.nan) if r.has_data else math.nan
+            points.setdefault(label(r, omit=LADDER_KEYS + RESOLUTION_KEYS, group=group), []).append(
+                (errors[r.task.key], wall, r))
+        have = {k: [p for p in v if say.finite(p[0]) and say.finite(p[1])] for k, v in points.items()}
+        missing = [k for k, v in have.items() if not v]
+        have = {k: v for k, v in have.items() if v}
+        against = f"against {label(ref)}" if ref is not None else "without a reference run"
+        figure = f"{title}: field error against wall time"
+        # rated on the index only where methods compete: a ladder of one method's schemes answers another question
+        scene = say.scene_of(mine) if len({r.method for r in mine}) > 1 else ""
+        if not have:
+            out.append(Conclusion(f"{title}: field error {against}: {say.NOT_MEASURED} for every run.", figure,
+                                  ("field_error",), scene=scene))
+            continue
+        target = max(min(p[0] for p in v) for v in have.values())
+        best = {k: min((p for p in v if p[0] <= target), key=lambda p: p[1]) for k, v in have.items()}
+        ranked = sorted(best.items(), key=lambda kv: kv[1][1])
+        front = _front([(k, *p) for k, v in have.items() for p in v if p[0] < USEFUL])
+        text = f"{title}, field error {against}: "
+        if front:
+            segments = [p for i, p in enumerate(front) if i == 0 or p[0] != front[i - 1][0]]
+            text += ("most accurate for the cost " + ", then ".join(f"{k} from {w:.3g} s" for k, _, w, _ in segments)
+                     + " (the runs no other run beats on both wall time and error: "
+                     + "; ".join(f"{k} {w:.3g} s, {_where(r)}, error {e:.2g}" for k, e, w, r in front) + ").")
+        else:
+            text += f"no run comes within an error of {USEFUL:g}."
+        if len(ranked) > 1:
+            (first, (_, w0, _)), (second, (_, w1, _)) = ranked[0], ranked[1]
+            text += (f" To reach {target:.2g}, the smallest error every line reaches, {first} is the cheapest, "
+                     f"{w1 / w0:.2g} times cheaper than {second}; the cheapest run of each there: "
+                     + "; ".join(f"{k} {w:.3g} s ({_where(r)})" for k, (e, w, r) in ranked) + ".")
+        if missing:
+            text += " Not measured for " + say.prose(missing) + "."
+        out.append(Conclusion(text, figure, ("field_error",), scene=scene))
+    return out
+
+
+def _front(points):
+    """The (line, error, wall, run) no other point beats on both wall time and error, cheapest first."""
+    out, best = [], math.inf
+    for p in sorted(points, key=lambda p: (p[2], p[1])):
+        if p[1] < best:
+            out.append(p)
+            best = p[1]
+    return out
+
+
+def _where(run) -> str:
+    """The ladder and resolution coordinates of a run, e.g. 'spacing=1.0 tolerance=0.001'."""
+    keep = LADDER_KEYS + RESOLUTION_KEYS
+    return " ".join(f"{k.split('.')[-1]}={v}" for k, v in run.labels.items() if k in keep) or "its only run"
+
+
+def _pair_section(ladder, refs, title_, ref_name, t_from, rows, errors) -> Section:
     table, lines = [], {}
     for r in ladder:
-        ref = next((x for x in refs if x.method == r.method), refs[0] if refs else None)
+        ref = _reference(r, refs)
         if ref is None or not ref.has_data:
             why = "no reference group" if ref is None else f"reference {label(ref)}: {ref.status_text()}"
             fe = oe = math.nan
@@ -90,6 +174,7 @@ def _pair_section(ladder, refs, title_, ref_name, t_from, rows) -> Section:
             fe, oe, why, pending = field_error(r, ref, t_from), omega_error(r, ref, t_from), "", False
         wall = r.summary.get("wall_time_s", math.nan) if r.has_data else math.nan
         note = why or ("" if r.ok else r.status_text())
+        errors[r.task.key] = fe
         rows.append(row("field_error", fe, r, note=note, pending=pending or r.pending))
         rows.append(row("omega_error", oe, r, note=note, pending=pending or r.pending))
         table.append({"run": label(r, group=True), "reference": label(ref) if ref else "—", "wall_time_s": wall,

@@ -1,4 +1,4 @@
-"""Cost profile of every method (issue 6): time per step and memory against problem size.
+"""Cost profile of every method: time per step and memory against problem size.
 
 For each method and n in 64..1024 (n^2 nodes, the seed's periodic scene scaled to n x n at
 spacing L0 = 1), in a fresh subprocess so that its peak memory is its own:

@@ -1,4 +1,4 @@
-"""SPH engine (issue 3): the seed's periodic run, solver iterations, operator application.
+"""SPH engine: the seed's periodic run, solver iterations, operator application.
 
 - ``paper_periodic.toml`` to t = 30000 (target: under 60 s on 2 cores), its Omega
   exponent, mass drift, the check against a 4x tighter tolerance, and the speed per

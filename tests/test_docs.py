@@ -144,3 +144,16 @@ def _outside_references(rel: str) -> list[str]:
 def test_nothing_refers_outside_the_repository():
     found = [hit for rel in _repository_files() for hit in _outside_references(rel)]
     assert found == [], "cite a page of docs/ instead:\n" + "\n".join(found)
+
+
+# Spelled in pieces so that this file does not match itself.
+ISSUE_NUMBER = re.compile(r"\b[Ii]ssues?" + r" #?\d+")
+
+
+def test_no_file_cites_an_issue_number():
+    """A tracker number means nothing to a clone; the code and docs say what and why instead."""
+    found = [f"{rel}:{n}: {line.strip()}" for rel in _repository_files() if (ROOT / rel).is_file()
+             for n, line in enumerate((ROOT / rel).read_text(errors="replace").splitlines(), 1)
+             if ISSUE_NUMBER.search(line)]
+    assert found == [], "\n".join(found)
+    assert ISSUE_NUMBER.search("see iss" + "ue 3") and ISSUE_NUMBER.search("(iss" + "ues #12)")

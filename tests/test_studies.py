@@ -278,3 +278,23 @@ def test_an_error_above_its_round_off_scale_still_gives_its_order():
     o = orders(h, 5 * scale, 0.1, 10 * scale)
     assert math.isnan(o["fit"]) and o["roundoff"] == 4 and o["points"] == 0
 
+
+def test_a_stability_window_outside_the_run_is_refused_naming_its_key(tmp_path):
+    text = """
+[study]
+name = "s"
+title = "t"
+analysis = "stability"
+estimate_s = 1
+[study.options]
+window_fraction = {f}
+[[runs]]
+name = "case"
+scene = "paper_periodic"
+methods = ["spectral"]
+set = {{ "domain.size" = [16, 16] }}
+"""
+    assert specs.load(write_spec(tmp_path, text.format(f=0.5))).options["window_fraction"] == 0.5
+    for bad in (1.5, 1, -0.1):  # [f t_end, t_end] must be a window inside the run
+        with pytest.raises(SceneError, match="study.options.window_fraction"):
+            specs.load(write_spec(tmp_path, text.format(f=bad)))

@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 
 from sphch import scene as scenes
-from sphch.scene import Key
 from sphch.thermo import FreeEnergy
+from sphch.validation import Key, in_range
 
 from .. import conclusions as say
 from .. import figures
@@ -27,7 +27,7 @@ OPTIONS = {
     "reference": Key(str, "fd", "the method each hard case's Omega(t) is compared with", None),
     "safeguards": Key(list, [], "groups that switch a safeguard on and off", None),
     "window_fraction": Key((int, float), 1 / 60, "epsilon against the reference over t in [f t_end, t_end]",
-                           None),
+                           in_range(0, 1, hi_open=True)),
 }
 
 

@@ -121,3 +121,17 @@ def interface_shape(field: np.ndarray, spacing: float, periodic: tuple[bool, boo
     if len(lines) == 1:
         return "disc"
     return "other"
+
+
+def first_crossing(t, y, level: float) -> float:
+    """The first time y(t) reaches ``level``, linear between samples; NaN if it never does.
+
+    With y = max c - min c and level 0.5 this is the measured separation time of a quench."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    above = np.flatnonzero(y >= level)
+    if not above.size:
+        return math.nan
+    i = int(above[0])
+    if i == 0:
+        return float(t[0])
+    return float(t[i - 1] + (level - y[i - 1]) * (t[i] - t[i - 1]) / (y[i] - y[i - 1]))

@@ -105,16 +105,18 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "time": {
         "t_end": Key(NUMBER, 100.0, "end time", in_range(0, None, lo_open=True)),
-        "scheme": Key(str, "semi-implicit",
-                      "'semi-implicit' (linearly stabilised BDF2), 'convex-splitting' (BDF2, log/quartic part "
-                      "implicit, concave part explicit, Newton-GMRES; docs/schemes.md), "
+        "scheme": Key(str, "convex-splitting",
+                      "'convex-splitting' (the default: BDF2, log/quartic part and gradient term implicit, "
+                      "concave part implicit as far as the step stays convex, Newton-GMRES; docs/schemes.md), "
+                      "'semi-implicit' (linearly stabilised BDF2, the former default: it lags on deep quenches), "
                       "'convex-splitting-euler' (its first-order sibling), 'semi-implicit-euler' (stabilised Euler) "
                       "or 'explicit-euler' (fixed dt, the seed's)",
                       one_of("convex-splitting", "convex-splitting-euler", "semi-implicit",
                               "semi-implicit-euler", "explicit-euler")),
         "dt": Key(NUMBER, None, "explicit: the fixed step (default 0.001); semi-implicit: the first "
                   "step (default 0.01)", in_range(0, None, lo_open=True)),
-        "tolerance": Key(NUMBER, None, "adaptive schemes: the local error allowed (default 1e-3). "
+        "tolerance": Key(NUMBER, None, "adaptive schemes: the local error allowed (default 2e-3 for convex-splitting, "
+                         "1e-3 for the stabilised schemes; docs/schemes.md says how they were chosen). "
                          "convex-splitting: max|le| / max|c^{n+1} - c^n|, the error relative to the step's "
                          "own change, so the global error is proportional to it; semi-implicit: max|le| / "
                          "max|c - mean c| per step, by step doubling", in_range(0, 1, True, True)),
@@ -130,9 +132,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
                          "this many tolerances ends as failed ('stabilisation lag'); 0: only recorded, as "
                          "summary.json's stabilisation_lag",
                          in_range(0, None)),
-        "douglas_dupont": Key((str, int, float), "auto", "convex-splitting: A of the Douglas-Dupont term "
+        "douglas_dupont": Key((str, int, float), 0.0, "convex-splitting: A of the Douglas-Dupont term "
                               "-A dt Lc (c^{n+1} - c^n) in mu; 'auto' = M L^2 / 16 with L the explicit "
-                              "part's Lipschitz constant, the value that makes BDF2 energy stable", None),
+                              "part's Lipschitz constant, the value under which BDF2 with a fully explicit "
+                              "concave part decreases a modified energy; it limits the step to about "
+                              "tolerance kappa / A, so the default is 0", None),
         "max_steps": Key(int, 0, "adaptive schemes: a budget of tried steps (accepted and rejected); a run "
                          "that spends it ends as failed at its t (0: no budget)", in_range(0, None)),
         "outputs": Key((int, list), 30, "a count of log-spaced output times in [t_end/1000, t_end], "
@@ -395,7 +399,7 @@ def _resolve(data: dict, raw: dict) -> None:
     if tm["dt_min"] >= tm["dt_max"]:
         fail("time.dt_min", tm["dt_min"], f"less than time.dt_max = {tm['dt_max']}")
     if tm["tolerance"] is None:
-        tm["tolerance"] = 1e-3
+        tm["tolerance"] = 2e-3 if tm["scheme"].startswith("convex") else 1e-3
     A = tm["douglas_dupont"]
     if isinstance(A, bool) or (isinstance(A, str) and A != "auto") or (
             not isinstance(A, str) and not (A >= 0 and math.isfinite(A))):

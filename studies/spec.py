@@ -43,7 +43,7 @@ SPECS = Path(__file__).resolve().parent / "specs"
 SCENES = Path(__file__).resolve().parent / "scenes"
 SIMULATE = "studies.tasks.simulation:simulate"
 ANALYSES = ("coarsening", "free_surface", "contact_angle", "wall_box", "convergence", "work_precision",
-            "stability")
+            "stability", "time_accuracy")
 
 
 class SpecError(SceneError):

@@ -46,8 +46,8 @@ upper = [24.0, 10.0]
 edge = 1.0
 
 [time]
-t_end = 200.0
-outputs = [10.0, 50.0, 100.0]
+t_end = 1000.0
+outputs = [10.0, 100.0, 400.0]
 """
 
 
@@ -104,7 +104,7 @@ def test_a_wall_run_records_and_prints_the_contact_angle_of_each_wall_side(runs,
     assert abs(angles[-1] - 90.0) < 5.0
     assert sphch.load(runs / "drop")["contact_angle_bottom"].values[-1] == angles[-1]
     assert cli.main(["run", str(runs / "d.toml"), "--method", "fd", "--out", str(runs / "drop")]) == 0
-    assert f"contact angle (bottom wall) at t = 200: {angles[-1]:.2f} degrees" in capsys.readouterr().out
+    assert f"contact angle (bottom wall) at t = 1000: {angles[-1]:.2f} degrees" in capsys.readouterr().out
 
 
 def images(html: str) -> list[bytes]:

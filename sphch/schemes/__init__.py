@@ -49,7 +49,7 @@ def integrate(disc: Discretization, fe: FreeEnergy, wall: WallLaw | None, c0, ti
     common = dict(dt0=scheme["dt"], tolerance=tol, dt_min=scheme["dt_min"], dt_max=scheme["dt_max"],
                   max_steps=scheme["max_steps"] or None, progress=progress)
     if name in CONVEX:
-        A = None if scheme.get("douglas_dupont", "auto") == "auto" else float(scheme["douglas_dupont"])
+        A = None if scheme.get("douglas_dupont", 0.0) == "auto" else float(scheme.get("douglas_dupont", 0.0))
         stepper = CONVEX[name](model, traj, tol, A)
         return adaptive(model, stepper, traj, c0, times, energy_check=False, round_nearest=True, **common)
     S = None if scheme["stabilization"] == "auto" else float(scheme["stabilization"])

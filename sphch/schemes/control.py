@@ -5,7 +5,8 @@ of the tolerance's definition, why: a reason the trial cannot be used, or None),
 ``accepted(t, c)``, ``max_step()`` and ``exponent`` (the controller exponent of its
 last trial). A trial is accepted when ``why`` is None and err <= tolerance (and, for
 the schemes that ask for it, the energy does not rise). The next step is
-h min(2, max(0.2, 0.9 (tol/err)^exponent)), rounded onto the ladder 2^(k/4) (down, or to the
+h min(2, max(0.2, 0.9 (tol/err)^exponent)), or what the stepper's own error model
+(``step_factor``) proposes in that range, rounded onto the ladder 2^(k/4) (down, or to the
 nearest rung for ``round_nearest``, whose error estimate follows the step closely enough) so
 that a method which factorises sees few distinct steps. Output times are reached
 exactly, in at most two equal steps. A run that has tried ``max_steps`` steps
@@ -42,6 +43,16 @@ def ladder_nearest(dt: float) -> float:
     return 2.0 ** (round(math.log2(dt) * LADDER) / LADDER)
 
 
+def _factor(stepper, h: float, err: float, tolerance: float) -> float:
+    """h_next / h: the stepper's own error model if it has one, else SAFETY (tol/err)^exponent."""
+    if not 0 < err < math.inf:
+        return GROW_MAX
+    model = getattr(stepper, "step_factor", None)
+    if model is not None:
+        return model(h, tolerance)
+    return SAFETY * (tolerance / err) ** stepper.exponent
+
+
 def adaptive(model: Model, stepper, traj: Trajectory, c, times, *, dt0: float, tolerance: float,
              dt_min: float = 1e-9, dt_max: float = math.inf, energy_check: bool = False,
              max_steps: int | None = None, lag_limit: float | None = None, round_nearest: bool = False,
@@ -75,7 +86,7 @@ def adaptive(model: Model, stepper, traj: Trajectory, c, times, *, dt0: float, t
                 # the energy is evaluated only where a rise rejects the step: it costs a Laplacian
                 F_new = model.energy(new) if energy_check and why is None else math.inf
                 raised = energy_check and F_new > F + ENERGY_RTOL * max(abs(F), 1.0)
-                factor = SAFETY * (tolerance / err) ** stepper.exponent if 0 < err < math.inf else GROW_MAX
+                factor = _factor(stepper, h, err, tolerance)
                 if why is None and err <= tolerance and not raised:
                     t = T if last else t + h
                     c = new

@@ -1,35 +1,38 @@
 """Convex-splitting schemes: the log (or quartic) part and the gradient term implicit, the
-concave part explicit (docs/schemes.md).
+concave part, which is quadratic, at theta c^{n+1} + (1 - theta) c* (docs/schemes.md).
 
 - ``convex-splitting-euler``, first order (Eyre; Chen, Wang, Wang & Wise 2019 for the log):
-      c^{n+1} - c^n = h M Lmu [mu_I(c^{n+1}) + mu_E(c^n)],
+      c^{n+1} - c^n = h M Lmu [mu_I(c^{n+1}) + mu_E(theta c^{n+1} + (1 - theta) c^n)],
 - ``convex-splitting``, variable-step BDF2 with w = h_n / h_{n-1},
-  alpha = (1 + 2w)/(1 + w), c* = (1 + w) c^n - w c^{n-1} and the Douglas-Dupont term:
+  alpha = (1 + 2w)/(1 + w), c* = (1 + w) c^n - w c^{n-1} and an optional Douglas-Dupont term:
       alpha c^{n+1} - (1 + w) c^n + w^2/(1 + w) c^{n-1}
-          = h M Lmu [mu_I(c^{n+1}) + mu_E(c*) - A h Lc (c^{n+1} - c^n)],
+          = h M Lmu [mu_I(c^{n+1}) + mu_E(theta c^{n+1} + (1 - theta) c*) - A h Lc (c^{n+1} - c^n)],
 
-with mu_I = f_c' - kappa Lc (implicit, convex) and mu_E linear (``splitting``). Each
-step is one strictly convex problem, solved by damped Newton-GMRES (``newton``):
-c stays in (0, 1) at every iterate, mass is exact, and no step is rejected for
-positivity or energy.
+with mu_I = f_c' - kappa Lc and mu_E linear (``splitting``). theta = 1 while the step's
+functional stays strictly convex (``Splitting.implicit_weight``; for Euler also while the
+energy provably decreases), less beyond. The classical splitting (theta = 0) has a defect
+h M Lmu mu_E'(c* - c^{n+1}) that, once the coarsening is slow, dominates BDF2's own
+truncation error and limits the step. Each step is one strictly convex problem, solved by
+damped Newton-GMRES (``newton``): c stays in (0, 1) at every iterate, mass is exact, and no
+step is rejected for positivity or energy.
 
-Error estimate without extra nonlinear solves: the local error is the implicit
-part's inverse applied to the step's defect,
+Error estimate without extra nonlinear solves: the local error is the implicit part's
+inverse applied to the step's defect,
 
-    le = (alpha - h J_I)^-1 [ -tau + h M Lmu mu_E'(c* - c^{n+1}) - A h^2 M Lmu Lc (c^{n+1} - c^n) ],
+    le = (alpha - h J_I)^-1 [ -tau + (1 - theta) h M Lmu mu_E'(c* - c^{n+1})
+                              - A h^2 M Lmu Lc (c^{n+1} - c^n) ],
 
 where tau = -(h^3/6)((1 + w)/w) c''' is variable-step BDF2's truncation error (c'''
 from the difference between the solution and the quadratic predictor through the
 last three steps, Milne's device), the second term the splitting defect (exact:
 mu_E is linear) and the third the Douglas-Dupont defect; (alpha - h J_I)^-1 is
-approximated by the method's resolvent at S = min f_c'' (the defects sit in the
-interfaces, where f_c'' is smallest). For Euler, tau =
+approximated by the method's resolvent at S = min D, D = f_c'' + theta f_e'' (not below
+0: the defects sit in the interfaces, where D is smallest). For Euler, tau =
 -(h^2/2) c'' (second divided difference; at the first step from the rates at both
 ends). The error is relative to the step's own change, max|le| / max|c^{n+1} - c^n|
 (an error per unit step relative to the rate of change): the accumulated error is then
 the tolerance times the distance the field has travelled, proportional to the
-tolerance, and a scheme that slows the dynamics (the Douglas-Dupont term at large
-steps, where its defect approaches the whole change) cannot pass it. An absolute error
+tolerance, and a scheme that slows the dynamics cannot pass it. An absolute error
 per unit time would let a slow coarsening freeze while within tolerance.
 """
 
@@ -41,10 +44,12 @@ import numpy as np
 
 from ..discretization import with_mass
 from . import newton
-from .control import ladder_up
+from .control import GROW_MAX, LADDER, SAFETY, SHRINK_MIN, ladder_up
 from .model import Model, Trajectory, implicit_inverse, relative_scale
 from .splitting import Splitting
 
+CHANGE_FLOOR = 1e-3
+ROUNDOFF = 1e-15  # round-off of the divided differences in the estimate, relative to max|c|
 NEWTON_FRACTION = 0.1  # the nonlinear solve stops at this fraction of the allowed local error
 # Step ratio bound. Variable-step BDF2 is zero-stable below 1 + sqrt 2, but its parasitic root
 # w^2/(1 + 2w) is 0.8 at w = 2: steps grown by 2 again and again leave a slowly damped parasite that
@@ -71,53 +76,94 @@ class ConvexEuler:
         self.split = Splitting(model)
         self.history: list[tuple[float, np.ndarray]] = []
         self._rate0 = None
+        self._contraction = 1.0  # of the last Newton solve: lets the next one stop after one update
         self.exponent = 1.0
 
     # -- shared pieces ------------------------------------------------------
-    def _solve(self, alpha, base, explicit, h, kappa_h, guess):
+    def _solve(self, alpha, base, explicit, h, kappa_h, guess, theta, star):
         """Newton from ``guess`` moved to the mass of c^n (extrapolations carry round-off in it)."""
-        system = newton.System(self.split, alpha, base, explicit, h, kappa_h)
+        system = newton.System(self.split, alpha, base, explicit, h, kappa_h, theta, star)
         current = self.history[-1][1]
         W = self.model.disc.weights
         guess = with_mass(guess, W, float(W @ current))
         if self.model.inadmissible(guess):
             guess = current
-        return newton.solve(system, guess, current, NEWTON_FRACTION * self.tol, self.traj)
+        new, self._contraction = newton.solve(system, guess, current, NEWTON_FRACTION * self.tol,
+                                              self._floor(current), self.traj, self._contraction)
+        return new
 
-    def _filtered(self, d, alpha, h, kappa_h, c):
-        """(alpha - h J_I)^-1 d, with J_I at the constant S = min f_c''(c): the defects sit where the
-        field moves, in the interfaces, where f_c'' is smallest; a larger S would damp them too much."""
-        S = ladder_up(float(np.min(self.split.d2fc(c))))
+    def _filtered(self, d, alpha, h, kappa_h, c, theta):
+        """(alpha - h J_I)^-1 d, with J_I at the constant S = min D(c) (not below 0): the defects sit
+        where the field moves, in the interfaces, where D is smallest; a larger S damps them too much."""
+        D = self.split.d2fc(c) + theta * self.split.explicit_diagonal
+        S = ladder_up(max(float(np.min(D)), 0.0))
         self.traj.solves += 1
         return implicit_inverse(self.model.disc, d, h, self.model.fe.M, S, kappa_h, alpha)
 
     def _splitting_defect(self, h, star, new):
+        """The defect of the fully explicit concave part (theta = 0); a step's is (1 - theta) of it."""
         return h * self.model.fe.M * self.model.disc.lap_mu(self.split.explicit_jacobian(star - new))
 
-    @staticmethod
-    def _change(new, c):
-        return max(float(np.max(np.abs(new - c))), 1e-12 * relative_scale(c))
+    def _estimate(self, d_own, d_split, theta, alpha, h, kappa_h, new, c, order):
+        """The step's error, le = F d_own + (1 - theta) F d_split (F the filter), relative to the change.
 
-    def _error(self, le, new, c) -> float:
-        return float(np.max(np.abs(le))) / self._change(new, c)
+        Both parts are kept (``error_model``) so that the next step is chosen from
+        err(h') = (h'/h)^order [e_own + (1 - theta(h')) e_split]: theta falls steeply once h' passes
+        the convexity bound, which a single power of h' would not foresee."""
+        le_own = self._filtered(d_own, alpha, h, kappa_h, new, theta)
+        le_split = self._filtered(d_split, alpha, h, kappa_h, new, theta)
+        change = self._change(new, c)
+        self.error_model = (h, float(np.max(np.abs(le_own))) / change,
+                            float(np.max(np.abs(le_split))) / change, order)
+        self.exponent = 1.0 / order
+        return float(np.max(np.abs(le_own + (1.0 - theta) * le_split))) / change
+
+    def _theta(self, h, h_previous):
+        return self.split.implicit_weight(h)
+
+    def step_factor(self, h: float, tolerance: float) -> float:
+        """The largest h'/h on the ladder 2^(k/4) whose modelled error, with the safety, is within
+        the tolerance (``control.SAFETY``, ``GROW_MAX``, ``SHRINK_MIN``)."""
+        h0, e_own, e_split, order = self.error_model
+        h_previous = self.history[-1][0] - self.history[-2][0] if len(self.history) >= 2 else h0
+        for k in range(round(LADDER * math.log2(GROW_MAX)), round(LADDER * math.log2(SHRINK_MIN)) - 1, -1):
+            f = 2.0 ** (k / LADDER)
+            theta = self._theta(f * h0, h_previous)
+            if (f / SAFETY) ** order * (e_own + (1.0 - theta) * e_split) <= tolerance:
+                return f
+        return SHRINK_MIN
+
+    def _change(self, new, c):
+        """max|c^{n+1} - c^n|, with two floors.
+
+        - ``CHANGE_FLOOR`` max|c - mean c|: a step that moves the field by less than this is
+          held to an absolute error instead (tolerance x the floor). Nodes pinned ever closer to
+          0 or 1 by the log (1 - c falling exponentially, at 1e-7 and below) otherwise demand a
+          relative accuracy of their own tiny change that no step can meet.
+        - round-off: le comes from divided differences of c, whose round-off is a few eps max|c|
+          however small the change.
+        """
+        return max(float(np.max(np.abs(new - c))), self._floor(c))
+
+    def _floor(self, c) -> float:
+        return max(ROUNDOFF * float(np.max(np.abs(c))) / self.tol, CHANGE_FLOOR * relative_scale(c))
 
     # -- the first-order step ----------------------------------------------
     def euler(self, c, h):
         kappa = self.model.fe.kappa
+        theta = self.split.implicit_weight(h)
         if len(self.history) >= 2:
             (t1, c1), (t0, _) = self.history[-2:]
             h1 = t0 - t1
-            new = self._solve(1.0, c, self.split.explicit(c), h, kappa, c + (h / h1) * (c - c1))
+            new = self._solve(1.0, c, self.split.explicit(c), h, kappa, c + (h / h1) * (c - c1), theta, c)
             c2 = 2.0 * ((new - c) / h - (c - c1) / h1) / (h + h1)
         else:
-            new = self._solve(1.0, c, self.split.explicit(c), h, kappa, c)
+            new = self._solve(1.0, c, self.split.explicit(c), h, kappa, c, theta, c)
             if self._rate0 is None:
                 self._rate0 = self.model.rate(c)
             c2 = (self.model.rate(new) - self._rate0) / h
-        d = 0.5 * h * h * c2 + self._splitting_defect(h, c, new)
-        le = self._filtered(d, 1.0, h, kappa, new)
-        self.exponent = 1.0
-        return new, self._error(le, new, c), None
+        err = self._estimate(0.5 * h * h * c2, self._splitting_defect(h, c, new), theta, 1.0, h, kappa, new, c, 1)
+        return new, err, None
 
     def trial(self, c, h):
         try:
@@ -140,6 +186,10 @@ class ConvexBDF2(ConvexEuler):
         super().__init__(model, traj, tolerance)
         self.A = self.split.douglas_dupont() if douglas_dupont is None else float(douglas_dupont)
 
+    def _theta(self, h, h_previous):
+        w = h / h_previous
+        return self.split.implicit_weight(h, (1 + 2 * w) / (1 + w), energy_bound=False)
+
     def bdf2(self, c0, h):
         disc, M, kappa = self.model.disc, self.model.fe.M, self.model.fe.kappa
         (t2, c2), (t1, c1), (t0, _) = self.history
@@ -152,16 +202,16 @@ class ConvexBDF2(ConvexEuler):
         explicit = self.split.explicit(star)
         if self.A:
             explicit = explicit + self.A * h * disc.lap_c(c0)
+        theta = self._theta(h, h1)
         pred = _lagrange(t0 + h, (t2, t1, t0), (c2, c1, c0))
         guess = pred if self.model.inadmissible(pred) is None else star
-        new = self._solve(alpha, base, explicit, h, kappa_h, guess)
+        new = self._solve(alpha, base, explicit, h, kappa_h, guess, theta, star)
         c3 = 6.0 * (new - pred) / (h * (h + h1) * (h + h1 + h2))
-        d = (h ** 3 / 6.0) * ((1 + w) / w) * c3 + self._splitting_defect(h, star, new)
+        d = (h ** 3 / 6.0) * ((1 + w) / w) * c3
         if self.A:
             d = d - self.A * h * h * M * disc.lap_mu(disc.lap_c(new - c0))
-        le = self._filtered(d, alpha, h, kappa_h, new)
-        self.exponent = 0.5
-        return new, self._error(le, new, c0), None
+        err = self._estimate(d, self._splitting_defect(h, star, new), theta, alpha, h, kappa_h, new, c0, 2)
+        return new, err, None
 
     def trial(self, c, h):
         try:

@@ -23,6 +23,8 @@ import numpy as np
 
 from .model import Model
 
+CONVEX_SAFETY = 0.9
+
 
 @dataclass(frozen=True)
 class Splitting:
@@ -96,8 +98,42 @@ class Splitting:
             out = out - self._wall_weight * self.wall_shift * c
         return out
 
+    @cached_property
+    def explicit_diagonal(self):
+        """d mu_explicit / dc at each node (a constant, or an array with walls): mu_explicit is linear."""
+        return self.concave_curvature - self._wall_weight * self.wall_shift
+
     def explicit_jacobian(self, v):
-        return self.concave_curvature * v - self._wall_weight * self.wall_shift * v
+        return self.explicit_diagonal * v
+
+    @property
+    def convex_curvature_min(self) -> float:
+        """min f_c'' over (0, 1): 4 kT for the entropy (at c = 1/2), 0 for rho u^4; the wall's
+        implicit part f_w + A c^2 / 2 is convex, so it only adds to it."""
+        fe = self.model.fe
+        return 4.0 * fe.kT if fe.singular else 0.0
+
+    def implicit_weight(self, h: float, alpha: float = 1.0, energy_bound: bool = True) -> float:
+        """theta: the share of the explicit (concave) force taken at the new time level.
+
+        mu_E at theta c^{n+1} + (1 - theta) c* is consistent for any theta, and the splitting
+        defect scales with 1 - theta. Two bounds keep the step safe (docs/schemes.md):
+        - strict convexity of the step's functional: its second variation is at least
+          (alpha / (h M)) |v|_{-1}^2 + kappa |grad v|^2 + (f_c''_min - theta L) |v|^2, and
+          |v|^2 <= |v|_{-1} |grad v| makes it positive for
+          theta L < f_c''_min + 2 sqrt(alpha kappa / (h M)): the solution is unique and Newton's
+          method finds it (``CONVEX_SAFETY`` on the square root);
+        - energy decrease of the Euler step, theta <= 1/2 + sqrt(kappa / (2 h M)) / L: mu_E is
+          linear, so theta = 1/2 is the exact midpoint rule for the concave part.
+        L = max|f_e''| with the wall shift.
+        """
+        L = self.lipschitz
+        if L == 0.0:
+            return 1.0
+        kappa, M = self.model.fe.kappa, self.model.fe.M
+        convex = (self.convex_curvature_min + CONVEX_SAFETY * 2.0 * np.sqrt(alpha * kappa / (h * M))) / L
+        energy = 0.5 + np.sqrt(kappa / (2.0 * h * M)) / L if energy_bound else 1.0
+        return float(min(1.0, convex, energy))
 
     @property
     def lipschitz(self) -> float:

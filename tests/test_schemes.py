@@ -169,3 +169,26 @@ def test_global_error_is_proportional_to_the_tolerance():
     errors = [abs(t_sep(tol) - ref) / ref for tol in tols]
     slope = np.polyfit(np.log(tols), np.log(errors), 1)[0]
     assert 0.8 <= slope <= 1.2, (slope, errors)
+
+
+@pytest.mark.parametrize("h", [8.0, 32.0])
+def test_convex_euler_decreases_the_energy_at_steps_far_past_the_convexity_scale(h):
+    """Fixed steps of 8 and 32 on a separating field (24^2, fd): theta is below 1 there, every step's
+    problem stays strictly convex, so Newton converges, and F falls at every step (the Euler bound,
+    docs/schemes.md). With theta forced to 1 the step is not convex and Newton fails at both sizes."""
+    sc = scenes.validate({"domain": {"size": [24, 24], "boundary": "periodic"},
+                          "initial": {"c0": 0.4, "amplitude": 0.05, "seed": 3}, "time": {"t_end": 1.0}})
+    disc = get("fd").discretize(sc)
+    model = schemes.Model(disc, FreeEnergy.from_scene(sc), None)
+    c = initial.evaluate(sc, disc.points[:, 0], disc.points[:, 1])
+    stepper = ConvexEuler(model, schemes.Trajectory(), 1e-6)
+    assert stepper.split.implicit_weight(h) < 1.0
+    stepper.accepted(0.0, c)
+    energies = [model.energy(c)]
+    for k in range(1, 41):
+        c, _, why = stepper.trial(c, h)
+        assert why is None, why
+        stepper.accepted(k * h, c)
+        energies.append(model.energy(c))
+    assert np.all(np.diff(energies) < 0)
+    assert energies[-1] < 0.5 * energies[0]  # the steps did move the field

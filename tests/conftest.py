@@ -51,10 +51,6 @@ def droplet(angle: float, law: str) -> scenes.Scene:
     raw["wall"].update(contact_angle=angle, law=law)
     raw["domain"]["spacing"] = 0.5
     raw["time"]["outputs"] = [2500.0, 5000.0]
-    if law == "paper":
-        # f_w'(1) != 0 pulls c at the wall past the binodal (1 - c ~ 3e-3, f0'' ~ 80), beyond what
-        # the default stabilisation covers: without this the steps shrink ~100-fold
-        raw["time"]["stabilization"] = 50.0
     return scenes.validate(raw)
 
 

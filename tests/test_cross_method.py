@@ -3,8 +3,9 @@
 A smooth deterministic scene (a few low modes of amplitude 0.05 about c0 = 0.4) is
 solved at spacing h, h/2 (and h/4 in the slow version) by every method, sampled to the
 common grid of spacing 1, and compared with the spectral solution at the finest
-spacing. All runs take the same fixed steps (dt_max = dt, tolerance that never rejects),
-so the time discretisation is the same and the differences are spatial.
+spacing. All runs take the same fixed steps of the linearly stabilised BDF2 (dt_max = dt, a
+tolerance that never rejects; a linear scheme, so no Newton tolerance enters), so the time
+discretisation is the same and the differences are spatial.
 """
 
 import math
@@ -22,8 +23,8 @@ MODES = "0.4 + 0.05*cos(2*pi*x/Lx) + 0.05*sin(2*pi*2*y/Ly) + 0.05*cos(2*pi*(x + 
 def smooth_scene(L: float, t_end: float, dt: float, boundary: str, spacing: float):
     return make_scene(domain={"size": [L, L], "spacing": spacing, "boundary": boundary},
                       initial={"kind": "expression", "expr": MODES.replace("sin", "cos") if boundary == "free" else MODES},
-                      time={"t_end": t_end, "dt": dt, "dt_max": dt, "tolerance": 0.99, "outputs": [t_end],
-                            "energy_check": False},
+                      time={"t_end": t_end, "scheme": "semi-implicit", "dt": dt, "dt_max": dt, "tolerance": 0.99,
+                            "outputs": [t_end], "energy_check": False},
                       output={"sample_spacing": 1.0})
 
 

@@ -235,13 +235,13 @@ SMOOTH_MODES = "0.4 + 0.05*(cos(2*pi*x/Lx) + cos(4*pi*y/Ly) + sin(2*pi*(x + 2*y)
 def test_fd_converges_to_spectral_at_second_order():
     """A smooth periodic scene (64 x 64, to t = 200, separated by then) by fd at spacing 1, 1/2,
     1/4 against spectral at 1/4, all sampled at spacing 1. Every run takes the same 1600 fixed
-    steps (dt_max = dt, no rejections), so the temporal error is common to all and the
+    steps of the linearly stabilised BDF2 (dt_max = dt, no rejections), so the temporal error is common to all and the
     differences are spatial (halving dt changes the errors in the third digit)."""
     def run(method, h):
         sc = make_scene(domain={"size": [64.0, 64.0], "spacing": h},
                         initial={"kind": "expression", "expr": SMOOTH_MODES},
-                        time={"t_end": 200.0, "outputs": [200.0], "dt": 0.125, "dt_max": 0.125,
-                              "tolerance": 0.99, "energy_check": False},
+                        time={"t_end": 200.0, "outputs": [200.0], "scheme": "semi-implicit", "dt": 0.125,
+                              "dt_max": 0.125, "tolerance": 0.99, "energy_check": False},
                         output={"sample_spacing": 1.0})
         summary, fields = simulate(sc, method)
         assert summary["status"] == "ok" and summary["rejected_steps"] == 0

@@ -1,9 +1,9 @@
 """Finite differences: fd next to spectral on the seed's periodic scene, fd against py-pde's own
 adaptive explicit solver per unit simulated time, and the fd resolvent against a sparse LU.
 
-- ``paper_periodic.toml`` to t = 30000 with ``fd`` and ``spectral`` (shared semi-implicit
+- ``paper_periodic.toml`` to t = 30000 with ``fd`` and ``spectral`` (the shared default
   scheme, the scene's tolerance): wall time, steps, their ratio.
-- Speed per unit simulated time, ``fd`` (shared semi-implicit) against ``fd-pypde`` (py-pde's
+- Speed per unit simulated time, ``fd`` (the shared default scheme) against ``fd-pypde`` (py-pde's
   adaptive Euler, numba backend, its default tolerance), on the same scene cut to t = 200.
   CPU time (the machine is shared) of the time loop alone on both sides: fd's
   ``schemes.integrate`` (min of repeated runs; set-up and metrics excluded), py-pde's stepping
@@ -73,7 +73,7 @@ def _per_unit_time() -> list[dict]:
     omega = [metrics.omega_contour(f[-1], sc.sample_spacing, sc.periodic) for f in (f_fd["c"], traj.fields)]
     where = f"paper_periodic to t = {HORIZON:g}, CPU time"
     return [
-        {"group": "fd", "name": "fd (shared semi-implicit): CPU per unit simulated time", "value": cpu_fd / HORIZON,
+        {"group": "fd", "name": "fd (shared default scheme): CPU per unit simulated time", "value": cpu_fd / HORIZON,
          "unit": "s/t", "note": f"{where}, time loop, min of {REPEAT} (median {cpu_fd_median / HORIZON:.3g}); "
                                 f"{s_fd['steps']} steps, tolerance {sc['time']['tolerance']:g}"},
         {"group": "fd", "name": "fd-pypde (py-pde adaptive Euler, numba): CPU per unit simulated time",

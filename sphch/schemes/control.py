@@ -2,8 +2,8 @@
 
 A stepper offers ``trial(c, h) -> (new, err, why)`` (err: its error estimate in units
 of the tolerance's definition, why: a reason the trial cannot be used, or None),
-``accepted(t, c)``, ``max_step()`` and ``exponent`` (the controller exponent of its
-last trial). A trial is accepted when ``why`` is None and err <= tolerance (and, for
+``accepted(t, c)``, ``max_step()`` and either ``step_factor(h, tol)`` (its own model of the
+next step) or ``exponent`` (the controller exponent of its last trial). A trial is accepted when ``why`` is None and err <= tolerance (and, for
 the schemes that ask for it, the energy does not rise). The next step is
 h min(2, max(0.2, 0.9 (tol/err)^exponent)), or what the stepper's own error model
 (``step_factor``) proposes in that range, rounded onto the ladder 2^(k/4) (down, or to the

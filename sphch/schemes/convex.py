@@ -77,7 +77,6 @@ class ConvexEuler:
         self.history: list[tuple[float, np.ndarray]] = []
         self._rate0 = None
         self._contraction = 1.0  # of the last Newton solve: lets the next one stop after one update
-        self.exponent = 1.0
 
     # -- shared pieces ------------------------------------------------------
     def _solve(self, alpha, base, explicit, h, kappa_h, guess, theta, star):
@@ -92,11 +91,12 @@ class ConvexEuler:
                                               self._floor(current), self.traj, self._contraction)
         return new
 
-    def _filtered(self, d, alpha, h, kappa_h, c, theta):
-        """(alpha - h J_I)^-1 d, with J_I at the constant S = min D(c) (not below 0): the defects sit
-        where the field moves, in the interfaces, where D is smallest; a larger S damps them too much."""
-        D = self.split.d2fc(c) + theta * self.split.explicit_diagonal
-        S = ladder_up(max(float(np.min(D)), 0.0))
+    def _filter_S(self, c, theta) -> float:
+        """S of the filter (alpha - h J_I)^-1: min D(c), not below 0. The defects sit where the field
+        moves, in the interfaces, where D is smallest; a larger S damps them too much."""
+        return ladder_up(max(float(np.min(self.split.curvature(c, theta))), 0.0))
+
+    def _filtered(self, d, alpha, h, kappa_h, S):
         self.traj.solves += 1
         return implicit_inverse(self.model.disc, d, h, self.model.fe.M, S, kappa_h, alpha)
 
@@ -110,12 +110,12 @@ class ConvexEuler:
         Both parts are kept (``error_model``) so that the next step is chosen from
         err(h') = (h'/h)^order [e_own + (1 - theta(h')) e_split]: theta falls steeply once h' passes
         the convexity bound, which a single power of h' would not foresee."""
-        le_own = self._filtered(d_own, alpha, h, kappa_h, new, theta)
-        le_split = self._filtered(d_split, alpha, h, kappa_h, new, theta)
+        S = self._filter_S(new, theta)
+        le_own = self._filtered(d_own, alpha, h, kappa_h, S)
+        le_split = self._filtered(d_split, alpha, h, kappa_h, S)
         change = self._change(new, c)
         self.error_model = (h, float(np.max(np.abs(le_own))) / change,
                             float(np.max(np.abs(le_split))) / change, order)
-        self.exponent = 1.0 / order
         return float(np.max(np.abs(le_own + (1.0 - theta) * le_split))) / change
 
     def _theta(self, h, h_previous):

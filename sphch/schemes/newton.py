@@ -65,11 +65,6 @@ class System:
             mu = mu + self.theta * self.split.explicit_jacobian(c - self.star)
         return self.alpha * c - self.base - self.h * M * disc.lap_mu(mu)
 
-    def curvature(self, c):
-        """D in the Jacobian: f_c''(c) plus the implicit share of the (negative) explicit curvature."""
-        D = self.split.d2fc(c)
-        return D + self.theta * self.split.explicit_diagonal if self.theta else D
-
 
 def _preconditioner(D, s_cap):
     """The resolvent's S and the diagonal scaling Lambda of the Newton preconditioner.
@@ -118,7 +113,7 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
     rho, previous = contraction, None
     s_cap = ladder_up(CAP_FACTOR * split.model.fe.kappa * disc.lap_bound)
     for it in range(1, MAX_NEWTON + 1):
-        D = system.curvature(c)
+        D = split.curvature(c, system.theta)
         S, lam = _preconditioner(D, s_cap)
 
         def jac(v, D=D):

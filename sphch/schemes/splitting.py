@@ -103,6 +103,12 @@ class Splitting:
         """d mu_explicit / dc at each node (a constant, or an array with walls): mu_explicit is linear."""
         return self.concave_curvature - self._wall_weight * self.wall_shift
 
+    def curvature(self, c, theta: float):
+        """D = f_c''(c) + theta f_e'': the Jacobian's pointwise curvature when a share theta of the
+        (negative) explicit curvature is taken at the new level."""
+        D = self.d2fc(c)
+        return D + theta * self.explicit_diagonal if theta else D
+
     def explicit_jacobian(self, v):
         return self.explicit_diagonal * v
 

@@ -105,19 +105,21 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "time": {
         "t_end": Key(NUMBER, 100.0, "end time", in_range(0, None, lo_open=True)),
-        "scheme": Key(str, "convex-splitting",
-                      "'convex-splitting' (the default: BDF2, log/quartic part and gradient term implicit, "
-                      "concave part implicit as far as the step stays convex, Newton-GMRES; docs/schemes.md), "
-                      "'semi-implicit' (linearly stabilised BDF2, the former default: it lags on deep quenches), "
-                      "'convex-splitting-euler' (its first-order sibling), 'semi-implicit-euler' (stabilised Euler) "
+        "scheme": Key(str, "implicit",
+                      "'implicit' (the default: variable-step BDF2 with the whole chemical potential implicit, "
+                      "Newton-GMRES preconditioned by the method's resolvent; chosen by the time-accuracy and "
+                      "work-precision studies, docs/schemes.md), 'convex-splitting' (the same BDF2 with the concave "
+                      "part implicit only as far as the step stays provably convex), 'semi-implicit' (linearly "
+                      "stabilised BDF2, it lags on deep quenches), 'convex-splitting-euler' (first-order convex "
+                      "splitting, energy decrease proven), 'semi-implicit-euler' (stabilised Euler) "
                       "or 'explicit-euler' (fixed dt, the seed's)",
-                      one_of("convex-splitting", "convex-splitting-euler", "semi-implicit",
+                      one_of("implicit", "convex-splitting", "convex-splitting-euler", "semi-implicit",
                               "semi-implicit-euler", "explicit-euler")),
         "dt": Key(NUMBER, None, "explicit: the fixed step (default 0.001); semi-implicit: the first "
                   "step (default 0.01)", in_range(0, None, lo_open=True)),
-        "tolerance": Key(NUMBER, None, "adaptive schemes: the local error allowed (default 2e-3 for convex-splitting, "
+        "tolerance": Key(NUMBER, None, "adaptive schemes: the local error allowed (default 2e-3 for implicit and convex-splitting, "
                          "1e-3 for the stabilised schemes; docs/schemes.md says how they were chosen). "
-                         "convex-splitting: max|le| / max|c^{n+1} - c^n|, the error relative to the step's "
+                         "implicit, convex-splitting: max|le| / max|c^{n+1} - c^n|, the error relative to the step's "
                          "own change, so the global error is proportional to it; semi-implicit: max|le| / "
                          "max|c - mean c| per step, by step doubling", in_range(0, 1, True, True)),
         "dt_max": Key(NUMBER, 1e9, "adaptive schemes: largest step", in_range(0, None, lo_open=True)),
@@ -399,7 +401,7 @@ def _resolve(data: dict, raw: dict) -> None:
     if tm["dt_min"] >= tm["dt_max"]:
         fail("time.dt_min", tm["dt_min"], f"less than time.dt_max = {tm['dt_max']}")
     if tm["tolerance"] is None:
-        tm["tolerance"] = 2e-3 if tm["scheme"].startswith("convex") else 1e-3
+        tm["tolerance"] = 1e-3 if tm["scheme"].startswith("semi-implicit") else 2e-3
     A = tm["douglas_dupont"]
     if isinstance(A, bool) or (isinstance(A, str) and A != "auto") or (
             not isinstance(A, str) and not (A >= 0 and math.isfinite(A))):

@@ -11,7 +11,8 @@ import pytest
 
 from sphch import initial, run, scene as scenes, schemes
 from sphch.methods import get
-from sphch.schemes.convex import ConvexBDF2, ConvexEuler
+from sphch.schemes import newton
+from sphch.schemes.convex import ConvexBDF2, ConvexEuler, ImplicitBDF2
 from sphch.schemes.stabilised import BDF2Stepper, EulerStepper
 from sphch.thermo import FreeEnergy
 
@@ -57,9 +58,10 @@ CONVEX = {"tolerance": 1e-9}  # a tolerance this small makes Newton converge to 
     (ConvexEuler, CONVEX, 1.0, 0.1),
     (ConvexBDF2, CONVEX, 2.0, 0.15),
     (ConvexBDF2, dict(CONVEX, douglas_dupont=0.0), 2.0, 0.15),
+    (ImplicitBDF2, CONVEX, 2.0, 0.15),
     (EulerStepper, {"tolerance": 1e-3, "S": 1.0}, 1.0, 0.1),
     (BDF2Stepper, {"tolerance": 1e-3, "S": 2.0}, 2.0, 0.15),
-], ids=["convex-euler", "convex-bdf2", "convex-bdf2-no-dd", "stabilised-euler", "stabilised-bdf2"])
+], ids=["convex-euler", "convex-bdf2", "convex-bdf2-no-dd", "implicit-bdf2", "stabilised-euler", "stabilised-bdf2"])
 def test_observed_order_at_fixed_steps(method, scheme, kw, order, tol):
     """Self-convergence at steps 1/16, 1/32, 1/64 to t = 2 on a smooth two-mode field."""
     p = _order(scheme, method, 0.0625, **kw)
@@ -105,10 +107,10 @@ def test_stabilised_bdf2_reports_its_lag_on_a_deep_quench():
     assert summary["status"] == "failed" and "stabilisation lag" in summary["reason"]
 
 
-def _fine(model, c, t0, h, substeps=256):
-    """The exact step from c (no history): fresh convex-splitting BDF2 at h / substeps (Euler start at an
+def _fine(model, c, t0, h, stepper=ConvexBDF2, substeps=256):
+    """The exact step from c (no history): a fresh BDF2 stepper at h / substeps (Euler start at an
     eighth of that), converged to round-off."""
-    st = ConvexBDF2(model, schemes.Trajectory(), 1e-6, 0.0)
+    st = stepper(model, schemes.Trajectory(), 1e-6, 0.0)
     st.accepted(t0, c)
     t, ref = t0, c.copy()
     for k in range(substeps + 2):
@@ -122,11 +124,12 @@ def _fine(model, c, t0, h, substeps=256):
     return ref
 
 
+@pytest.mark.parametrize("stepper", [ConvexBDF2, ImplicitBDF2], ids=["convex-splitting", "implicit"])
 @pytest.mark.parametrize("kT, targets", [(0.21, (20.0, 45.0, 55.0)), (0.1, (15.0, 25.0, 40.0))])
-def test_error_estimate_effectivity(kT, targets):
-    """Estimated / actual local error of accepted convex-splitting steps, the actual one against a
-    step of 256 substeps from the same state: inside [1/3, 3] before, at and after separation."""
-    sc = _paper(**{"free_energy.kT": kT, "time.scheme": "convex-splitting", "time.tolerance": 1e-2,
+def test_error_estimate_effectivity(kT, targets, stepper):
+    """Estimated / actual local error of accepted BDF2 steps, the actual one against a step of 256
+    substeps of the same scheme from the same state: inside [1/3, 3] before, at and after separation."""
+    sc = _paper(**{"free_energy.kT": kT, "time.tolerance": 1e-2,
                    "time.douglas_dupont": 0.0, "time.t_end": targets[-1] + 1, "time.outputs": [targets[-1] + 1]})
     disc = get("fd").discretize(sc)
     fe = FreeEnergy.from_scene(sc)
@@ -134,13 +137,13 @@ def test_error_estimate_effectivity(kT, targets):
     c0 = initial.evaluate(sc, disc.points[:, 0], disc.points[:, 1])
     todo, found = list(targets), []
 
-    class Probe(ConvexBDF2):
+    class Probe(stepper):
         def trial(self, c, h):
             new, err, why = super().trial(c, h)
             t = self.history[-1][0]
             if todo and t >= todo[0] and len(self.history) >= 3 and why is None and err <= self.tol:
                 todo.pop(0)
-                actual = np.max(np.abs(new - _fine(model, c, t, h)))
+                actual = np.max(np.abs(new - _fine(model, c, t, h, stepper)))
                 found.append(err * np.max(np.abs(new - c)) / actual)
             return new, err, why
 
@@ -157,7 +160,7 @@ def test_global_error_is_proportional_to_the_tolerance():
     outs = list(np.arange(30.0, 70.0 + 1e-9, 0.5))
 
     def t_sep(tol):
-        s, _ = run.simulate(_paper(**{"time.scheme": "convex-splitting", "time.tolerance": tol,
+        s, _ = run.simulate(_paper(**{"time.tolerance": tol,
                                        "time.douglas_dupont": 0.0, "time.t_end": 70.0, "time.outputs": outs}), "fd")
         spread = np.array(s["c_max"]) - np.array(s["c_min"])
         t = np.array(s["times"])
@@ -192,3 +195,30 @@ def test_convex_euler_decreases_the_energy_at_steps_far_past_the_convexity_scale
         energies.append(model.energy(c))
     assert np.all(np.diff(energies) < 0)
     assert energies[-1] < 0.5 * energies[0]  # the steps did move the field
+
+
+def test_newton_update_keeps_mass_and_the_open_interval_and_is_newton_in_the_log_far_from_it():
+    """``newton._update``: c + delta where a node keeps half its distance to the boundary it moves
+    towards; beyond, Newton's step in the log of that distance (c e^(delta/c + 1/2) / 2 near 0), so
+    that an update asking a node to fall by decades, or past 0 or 1, lands inside (0, 1); the mass
+    that adds is removed, so the weighted mean of c is unchanged."""
+    rng = np.random.default_rng(5)
+    W = rng.uniform(0.5, 1.5, 400)
+    c = rng.uniform(1e-9, 1 - 1e-9, 400)
+    delta = rng.normal(0.0, 0.3, 400)
+    delta -= (W @ delta) / W.sum()
+    new, bent = newton._update(c, delta, W, singular=True)
+    assert np.all((new > 0) & (new < 1))
+    assert abs(W @ new - W @ c) <= 1e-12 * (W @ c)
+    assert bent > 0.1
+    small = 1e-3 * np.minimum(c, 1 - c) * np.sign(delta)
+    small -= (W @ small) / W.sum()
+    near, bent_near = newton._update(c, small, W, singular=True)
+    assert np.allclose(near, c + small, rtol=0, atol=1e-12) and bent_near <= 1e-12
+    # a node asked to fall a thousand times its distance to 0 falls by the trust region's e^-3 after
+    # the join at half the distance; the mass it did not give up is taken back from the other node
+    two, w2 = np.array([1e-3, 0.5]), np.array([1e-3, 1.0])
+    far, _ = newton._update(two, np.array([-1.0, 1e-3]), w2, singular=True)
+    assert 0.9 <= far[0] / (0.5e-3 * np.exp(-3.0)) <= 1.1 and abs(w2 @ far - w2 @ two) < 1e-15
+    got, bent = newton._update(c, delta, W, singular=False)
+    assert np.array_equal(got, c + delta) and bent == 0.0

@@ -1,10 +1,11 @@
 """Time schemes shared by every method, written once on the Discretization contract (docs/schemes.md).
 
-- ``convex-splitting``: variable-step BDF2 with the log (or quartic) part and the
-  gradient term implicit, the concave part explicit, a Douglas-Dupont term, Newton-GMRES
+- ``implicit`` (the default): variable-step BDF2 with all of mu at the new level, Newton-GMRES
   preconditioned by the method's resolvent, and an error estimate from the step's own
-  defect (no extra nonlinear solve); ``convex-splitting-euler``, its first-order sibling
-  (``convex``).
+  truncation error (no extra nonlinear solve);
+- ``convex-splitting``: the same BDF2 with the log (or quartic) part and the gradient term
+  implicit and the concave part implicit as far as the step stays convex, with an optional
+  Douglas-Dupont term; ``convex-splitting-euler``, its first-order sibling (all in ``convex``).
 - ``semi-implicit``, ``semi-implicit-euler``: the linearly stabilised BDF2 and Euler, with
   step doubling and a measured stabilisation lag (``stabilised``).
 - ``explicit-euler``: the seed's scheme at a fixed dt (``explicit``).
@@ -20,14 +21,14 @@ import numpy as np
 from ..discretization import Discretization
 from ..thermo import FreeEnergy, WallLaw
 from .control import LADDER, adaptive
-from .convex import ConvexBDF2, ConvexEuler
+from .convex import ConvexBDF2, ConvexEuler, ImplicitBDF2
 from .explicit import explicit_euler
 from .model import ENERGY_RTOL, Model, Trajectory, output_times, record
 from .stabilised import BDF2Stepper, EulerStepper
 
-CONVEX = {"convex-splitting": ConvexBDF2, "convex-splitting-euler": ConvexEuler}
+CONVEX = {"implicit": ImplicitBDF2, "convex-splitting": ConvexBDF2, "convex-splitting-euler": ConvexEuler}
 STABILISED = {"semi-implicit": BDF2Stepper, "semi-implicit-euler": EulerStepper}
-SCHEMES = ("convex-splitting", "convex-splitting-euler", "semi-implicit", "semi-implicit-euler",
+SCHEMES = ("implicit", "convex-splitting", "convex-splitting-euler", "semi-implicit", "semi-implicit-euler",
            "explicit-euler")
 
 

@@ -1,5 +1,6 @@
-"""Convex-splitting schemes: the log (or quartic) part and the gradient term implicit, the
-concave part, which is quadratic, at theta c^{n+1} + (1 - theta) c* (docs/schemes.md).
+"""BDF2 and Euler with the log (or quartic) part and the gradient term implicit, the concave part,
+which is quadratic, at theta c^{n+1} + (1 - theta) c* (docs/schemes.md): ``implicit`` takes
+theta = 1 at every step, the convex-splitting schemes only as far as the step stays convex.
 
 - ``convex-splitting-euler``, first order (Eyre; Chen, Wang, Wang & Wise 2019 for the log):
       c^{n+1} - c^n = h M Lmu [mu_I(c^{n+1}) + mu_E(theta c^{n+1} + (1 - theta) c^n)],
@@ -12,9 +13,9 @@ with mu_I = f_c' - kappa Lc and mu_E linear (``splitting``). theta = 1 while the
 functional stays strictly convex (``Splitting.implicit_weight``; for Euler also while the
 energy provably decreases), less beyond. The classical splitting (theta = 0) has a defect
 h M Lmu mu_E'(c* - c^{n+1}) that, once the coarsening is slow, dominates BDF2's own
-truncation error and limits the step. Each step is one strictly convex problem, solved by
-damped Newton-GMRES (``newton``): c stays in (0, 1) at every iterate, mass is exact, and no
-step is rejected for positivity or energy.
+truncation error and limits the step. Each step is one strictly convex problem (for
+``implicit`` only below the convexity scale), solved by Newton-GMRES (``newton``): c stays in
+(0, 1) at every iterate, mass is exact, and no step is rejected for positivity or energy.
 
 Error estimate without extra nonlinear solves: the local error is the implicit part's
 inverse applied to the step's defect,
@@ -101,7 +102,10 @@ class ConvexEuler:
         return implicit_inverse(self.model.disc, d, h, self.model.fe.M, S, kappa_h, alpha)
 
     def _splitting_defect(self, h, star, new):
-        """The defect of the fully explicit concave part (theta = 0); a step's is (1 - theta) of it."""
+        """The defect of the fully explicit concave part (theta = 0); a step's is (1 - theta) of it.
+        None for a scheme that never splits (theta = 1 at every step)."""
+        if not self.splits:
+            return None
         return h * self.model.fe.M * self.model.disc.lap_mu(self.split.explicit_jacobian(star - new))
 
     def _estimate(self, d_own, d_split, theta, alpha, h, kappa_h, new, c, order):
@@ -111,14 +115,23 @@ class ConvexEuler:
         err(h') = (h'/h)^order [e_own + (1 - theta(h')) e_split]: theta falls steeply once h' passes
         the convexity bound, which a single power of h' would not foresee."""
         S = self._filter_S(new, theta)
-        le_own = self._filtered(d_own, alpha, h, kappa_h, S)
-        le_split = self._filtered(d_split, alpha, h, kappa_h, S)
+        le = self._filtered(d_own, alpha, h, kappa_h, S)
         change = self._change(new, c)
-        self.error_model = (h, float(np.max(np.abs(le_own))) / change,
-                            float(np.max(np.abs(le_split))) / change, order)
-        return float(np.max(np.abs(le_own + (1.0 - theta) * le_split))) / change
+        e_own, e_split = float(np.max(np.abs(le))) / change, 0.0
+        if self.splits:
+            le_split = self._filtered(d_split, alpha, h, kappa_h, S)
+            e_split = float(np.max(np.abs(le_split))) / change
+            le = le + (1.0 - theta) * le_split
+        self.error_model = (h, e_own, e_split, order)
+        return float(np.max(np.abs(le))) / change
+
+    splits = True  # theta < 1 at some steps: the splitting defect is part of the error
 
     def _theta(self, h, h_previous):
+        return self.split.implicit_weight(h)
+
+    def _start_theta(self, h):
+        """theta of the Euler steps (the first-order scheme's, and the BDF2 schemes' first two)."""
         return self.split.implicit_weight(h)
 
     def step_factor(self, h: float, tolerance: float) -> float:
@@ -151,7 +164,7 @@ class ConvexEuler:
     # -- the first-order step ----------------------------------------------
     def euler(self, c, h):
         kappa = self.model.fe.kappa
-        theta = self.split.implicit_weight(h)
+        theta = self._start_theta(h)
         if len(self.history) >= 2:
             (t1, c1), (t0, _) = self.history[-2:]
             h1 = t0 - t1
@@ -223,3 +236,24 @@ class ConvexBDF2(ConvexEuler):
         if len(self.history) < 2:
             return math.inf
         return RATIO_MAX * (self.history[-1][0] - self.history[-2][0])
+
+
+class ImplicitBDF2(ConvexBDF2):
+    """Variable-step BDF2 with the whole of mu implicit: theta = 1 at every step, no splitting defect.
+
+    Past the convexity scale (``Splitting.implicit_weight`` < 1) a step's functional is no longer
+    provably convex, so neither uniqueness nor energy decrease is guaranteed; Newton starts from the
+    quadratic predictor, which lies within the local error of the solution that continues the
+    trajectory, and a step whose Newton iteration fails is retried at a quarter of the step, where it
+    is convex again. The convex-splitting BDF2 lets theta fall past that scale, and its splitting
+    defect, not BDF2's own truncation error, then limits the step (docs/schemes.md, "implicit").
+    """
+
+    splits = False
+
+    def _theta(self, h, h_previous):
+        return 1.0
+
+    def _start_theta(self, h):
+        return 1.0
+

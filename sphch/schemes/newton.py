@@ -1,4 +1,4 @@
-"""Newton-Krylov for the nonlinear system of one convex-splitting step, on the contract alone.
+"""Newton-Krylov for the nonlinear system of one implicit or convex-splitting step, on the contract alone.
 
 A step asks for c with
 
@@ -14,10 +14,16 @@ constant S = max D (rounded up on the ladder 2^(k/4)),
 is exact where D is largest (the bulk phases, the stiffest part) and preconditions
 GMRES (scipy) for the rest (docs/schemes.md says how it was chosen and where it is weak).
 
-Each Newton update is damped so that c stays inside (0, 1) for the log potential:
-no node moves more than 90 % of its distance to 0 or 1 in one iteration, so every
-iterate, and so the accepted solution, is admissible by construction. An update's
-weighted mean is removed (R has none), so mass is exactly that of the initial guess.
+For the log potential each node's update delta is applied in its distance d to the boundary
+it moves towards (``_update``): d + delta while that keeps half of d, Newton's step in ln d
+beyond. Near the solution that is Newton's method in c; where a bulk phase falls towards 0 by
+decades in one step it is Newton's method in ln c, exact for the entropy term (kT ln c is
+linear in ln c); and every iterate, and so the accepted solution, is inside (0, 1) by
+construction. (Damping the whole update so that no node crosses 0 or 1 let the one node nearest
+the boundary hold every other node to a tiny step: Newton crawled on sharp starts and deep
+quenches.) The mass the map adds is taken back along c (1 - c), which keeps the iterate inside
+(0, 1); an update's weighted mean is removed (R has none), so mass is exactly that of the
+initial guess.
 The iteration stops when the error left, estimated from the largest update and the
 contraction of the updates, is below ``fraction`` of the step's change max|c - origin|
 (origin = c^n), or of ``floor`` when the change is smaller (the error estimate's own floor).
@@ -35,7 +41,6 @@ from .control import ladder_up
 from .model import implicit_inverse
 from .splitting import Splitting
 
-FRACTION_TO_BOUNDARY = 0.9
 KRYLOV_RTOL = 1e-2     # looser (1e-1) let the seed's sharp box drive Newton iterates onto c = 1 in floating point
 KRYLOV_RESTART = 40
 KRYLOV_CYCLES = 5
@@ -82,16 +87,69 @@ def _preconditioner(D, s_cap):
     return s_cap, np.maximum(D, s_cap) / s_cap
 
 
-def _damping(c, delta, singular: bool) -> float:
+# ln of the smallest factor by which one iteration may shrink a node's distance to 0 or 1 (a trust
+# region): the Krylov solution's error is absolute, so at a node deep in a bulk phase it can be many
+# times the node's distance to the boundary, and e^(delta/c) would carry it decades past the solution
+LOG_SHRINK_MIN = -3.0
+TINY, ONE_BELOW = np.finfo(float).tiny, np.nextafter(1.0, 0.0)
+ROUNDOFF = 4 * np.finfo(float).eps
+
+
+def _update(c, delta, W, singular: bool) -> tuple[np.ndarray, float]:
+    """The iterate after the Newton update delta (of zero weighted mean), and how far it is from
+    c + delta.
+
+    For the log potential, with d the distance to the boundary a node moves towards (c moving
+    down, 1 - c moving up) and x = -|delta| / d: d (1 + x) while that keeps at least half of d,
+    d e^(x + 1/2) / 2 beyond (Newton's step in ln d, continuous at x = -1/2), so no node reaches 0 or
+    1; the mass that adds is removed along c (1 - c), which keeps the iterate inside (0, 1) (to
+    round-off: the iterate is clipped to the doubles strictly inside)."""
     if not singular:
-        return 1.0
-    damp = 1.0
-    down, up = delta < 0, delta > 0
-    if np.any(down):
-        damp = min(damp, float(np.min(FRACTION_TO_BOUNDARY * c[down] / -delta[down])))
-    if np.any(up):
-        damp = min(damp, float(np.min(FRACTION_TO_BOUNDARY * (1.0 - c[up]) / delta[up])))
-    return damp
+        return c + delta, 0.0
+    down = delta < 0
+    d = np.where(down, c, 1.0 - c)
+    x = -np.abs(delta) / d
+    d_new = np.where(x >= -0.5, d * (1.0 + x), 0.5 * d * np.exp(np.maximum(x + 0.5, LOG_SHRINK_MIN)))
+    new = np.where(down, d_new, 1.0 - d_new)
+    g = new * (1.0 - new)
+    excess = float(W @ (new - c))
+    q = excess / float(W @ g)
+    if not abs(q) < 0.5:  # c (1 - q (1 - c)) and its mirror stay inside (0, 1) for |q| < 1
+        raise NewtonFailure(f"the update's mass cannot be restored inside (0, 1) (shift {q:.3g})")
+    # 1 - c cannot fall below the spacing of doubles below 1, or c rounds to 1
+    new = np.clip(new - q * g, TINY, ONE_BELOW)
+    return new, float(np.max(np.abs(new - c - delta)))
+
+
+def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: float, x0=None):
+    """x with J x = rhs, J v = a v - h M Lmu (D v - kh Lc v): GMRES to ``rtol`` preconditioned by the
+    resolvent at one S with the diagonal scaling of ``_preconditioner``. Used for Newton's update and
+    for the error estimate's filter (alpha - h J)^-1."""
+    disc, M = model.disc, model.fe.M
+    n = disc.n
+    S, lam = _preconditioner(D, ladder_up(CAP_FACTOR * model.fe.kappa * disc.lap_bound))
+
+    def jac(v):
+        return a * v - h * M * disc.lap_mu(D * v - kh * disc.lap_c(v))
+
+    def prec(r):
+        counts.solves += 1
+        x = implicit_inverse(disc, r, h, M, S, kh, a)
+        return x if lam is None else x / lam
+
+    iters = [0]
+
+    def tick(_):
+        iters[0] += 1
+
+    x, _ = spla.gmres(spla.LinearOperator((n, n), matvec=jac, dtype=float), rhs, x0=x0,
+                      M=spla.LinearOperator((n, n), matvec=prec, dtype=float),
+                      rtol=rtol, atol=0.0, restart=KRYLOV_RESTART, maxiter=KRYLOV_CYCLES,
+                      callback=tick, callback_type="pr_norm")
+    counts.krylov += iters[0]
+    if not np.all(np.isfinite(x)):
+        raise NewtonFailure("Krylov solution not finite")
+    return x
 
 
 def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float, floor: float, counts,
@@ -104,48 +162,26 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
     Returns the solution and the last contraction measured.
     """
     split = system.split
-    disc, M = split.model.disc, split.model.fe.M
-    W = disc.weights
+    W = split.model.disc.weights
     a, h, kh = system.alpha, system.h, system.kappa_h
-    n = disc.n
     c = guess.copy()
     R = system.residual(c)
     rho, previous = contraction, None
-    s_cap = ladder_up(CAP_FACTOR * split.model.fe.kappa * disc.lap_bound)
     for it in range(1, MAX_NEWTON + 1):
-        D = split.curvature(c, system.theta)
-        S, lam = _preconditioner(D, s_cap)
-
-        def jac(v, D=D):
-            return a * v - h * M * disc.lap_mu(D * v - kh * disc.lap_c(v))
-
-        def prec(r, S=S, lam=lam):
-            counts.solves += 1
-            x = implicit_inverse(disc, r, h, M, S, kh, a)
-            return x if lam is None else x / lam
-
-        iters = [0]
-
-        def tick(_):
-            iters[0] += 1
-
-        delta, info = spla.gmres(spla.LinearOperator((n, n), matvec=jac, dtype=float), -R,
-                                 M=spla.LinearOperator((n, n), matvec=prec, dtype=float),
-                                 rtol=KRYLOV_RTOL, atol=0.0, restart=KRYLOV_RESTART, maxiter=KRYLOV_CYCLES,
-                                 callback=tick, callback_type="pr_norm")
-        counts.krylov += iters[0]
+        delta = jacobian_solve(split.model, a, h, kh, split.curvature(c, system.theta), -R, counts, KRYLOV_RTOL)
         counts.newton += 1
-        if not np.all(np.isfinite(delta)):
-            raise NewtonFailure("Newton update not finite")
         delta = with_mass(delta, W, 0.0)
-        damp = _damping(c, delta, split.model.fe.singular)
-        c = c + damp * delta
-        size = damp * float(np.max(np.abs(delta)))
+        updated, bent = _update(c, delta, W, split.model.fe.singular)
+        size = float(np.max(np.abs(updated - c)))
+        c = updated
         if previous is not None:
             rho = size / previous
         previous = size
-        stop = fraction * max(float(np.max(np.abs(c - origin))), floor)
-        if damp == 1.0 and (size <= stop or (rho < 1.0 and rho * size <= (1.0 - rho) * stop)):
+        # no iterate is closer to the solution than a few units in the last place of c
+        stop = max(fraction * max(float(np.max(np.abs(c - origin))), floor), ROUNDOFF * float(np.max(np.abs(c))))
+        # an update the log map bent by more than the error allowed was not Newton's in c: the
+        # contraction says nothing about it, the next iteration measures it
+        if bent <= stop and (size <= stop or (rho < 1.0 and rho * size <= (1.0 - rho) * stop)):
             counts.newton_max = max(counts.newton_max, it)
             return c, (rho if it > 1 else contraction)
         R = system.residual(c)

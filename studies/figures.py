@@ -162,7 +162,7 @@ def coinciding(series: list[dict], rtol: float = COINCIDE_RTOL) -> dict[str, str
 
 def line_plot(series: list[dict], *, xlabel: str, ylabel: str, logx=False, logy=False, title: str = "",
               lines: list[dict] = (), notes: list[str] = ()) -> str:
-    """series: {label, x, y, [style]}; lines: {label, x, y, style} reference lines; notes: lines of text
+    """series: {label, x, y, [style], [band = (lo, hi)], [yerr = half-widths]}; lines: {label, x, y, style} reference lines; notes: lines of text
     under the plot, in full.
 
     The legend sits to the right of the axes, outside the data; a series that lies exactly on an
@@ -180,7 +180,13 @@ def line_plot(series: list[dict], *, xlabel: str, ylabel: str, logx=False, logy=
             ax.plot(x[keep], y[keep], style, label=name, ms=3.5, lw=1.2)
             if "band" in s:
                 lo, hi = (np.asarray(b, dtype=float)[keep] for b in s["band"])
-                ax.fill_between(x[keep], lo, hi, alpha=0.2)
+                ax.fill_between(x[keep], lo, hi, alpha=0.2, color=ax.get_lines()[-1].get_color())
+            if "yerr" in s:
+                err = np.nan_to_num(np.asarray(s["yerr"], dtype=float)[keep], nan=0.0)
+                # on a log axis a bar reaching zero or below is drawn down to a thousandth of the value
+                low = np.minimum(err, 0.999 * y[keep]) if logy else err
+                ax.errorbar(x[keep], y[keep], yerr=[low, err], fmt="none", ecolor=ax.get_lines()[-1].get_color(),
+                            elinewidth=0.8, capsize=2)
     for ln in lines:
         ax.plot(ln["x"], ln["y"], ln.get("style", "k--"), label=ln["label"], lw=1)
     if logx:

@@ -10,6 +10,12 @@ yet) is ``pending``, neither passed nor failed; a selected row without a value
 Every gate is of a kind: ``accuracy`` (a bug can move its value) or ``invariant`` (the code
 enforces the property by construction, so a pass is no evidence). Both kinds fail a study;
 only accuracy gates count as evidence in a page's summary.
+
+A quantity row may carry a time error (``time_error``, ``time_verdict``: studies/time_error.py).
+A gate fails, whatever its margin, when a selected row is time-dominated (its time error not below
+a third of its value) or its time error was asked for and is missing: the value would then speak
+for the time scheme, not for the method. Its note says so and the gate reports the largest time
+error of its rows.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import math
 
 import pandas as pd
 
+from . import time_error
 from .spec import Gate
 
 REDUCE = {"max": max, "min": min, "mean": lambda v: sum(v) / len(v)}
@@ -33,7 +40,8 @@ def evaluate(gates, quantities: pd.DataFrame, reduced: bool) -> list[dict]:
 
 def _one(g: Gate, q: pd.DataFrame) -> dict:
     out = {"name": g.name, "kind": g.kind, "quantity": g.quantity, "where": g.where, "op": g.op, "bound": g.bound,
-           "tol": g.tol, "value": math.nan, "margin": math.nan, "status": "fail", "note": ""}
+           "tol": g.tol, "value": math.nan, "margin": math.nan, "time_error": math.nan, "status": "fail",
+           "note": ""}
     rows = q[q["quantity"] == g.quantity] if not q.empty else q
     for k, v in g.where.items():
         rows = rows[rows[k] == v] if k in rows.columns else rows.iloc[0:0]
@@ -58,8 +66,19 @@ def _one(g: Gate, q: pd.DataFrame) -> dict:
         value = values[0] if g.reduce == "only" else REDUCE[g.reduce](values)
     margin = _margin(g, value)
     out.update(value=value, margin=margin, status="pass" if margin >= 0 else "fail")
-    if len(live) < len(rows):
-        out["note"] = f"{len(rows) - len(live)} of {len(rows)} rows pending"
+    notes = [f"{len(rows) - len(live)} of {len(rows)} rows pending"] if len(live) < len(rows) else []
+    if "time_verdict" in live.columns:
+        timed = live[live["time_verdict"].fillna("").astype(str) != ""]
+        if not timed.empty:
+            out["time_error"] = float(timed["time_error"].max())
+        blocked = time_error.blocking(timed["time_verdict"])
+        if blocked:
+            # the margin may be fine, but the number is the time scheme's: not evidence about the method
+            out["status"] = "fail"
+            notes.insert(0, f"{time_error.DOMINATED}: {len(blocked)} of {len(timed)} rows have a time error "
+                         f"not below a third of their value, or none measured "
+                         f"({', '.join(sorted(set(blocked)))}); largest time error {out['time_error']:.3g}")
+    out["note"] = "; ".join(notes)
     return out
 
 

@@ -8,6 +8,7 @@ from functools import cached_property
 
 import pandas as pd
 
+from . import time_error
 from .store import Store
 from .task import Task, failed
 
@@ -66,11 +67,20 @@ class Run:
 
 
 class Results:
+    """The compared runs (``runs``) and, apart, their tight reruns for the time error (``rerun``)."""
+
     def __init__(self, tasks: tuple[Task, ...], store: Store, transient: dict):
-        self.runs = []
+        self.all_runs = []
         for t in tasks:
             summary = transient.get(t.key) or store.summary(t.key) or failed("not computed")
-            self.runs.append(Run(t, summary, store))
+            self.all_runs.append(Run(t, summary, store))
+        # the analyses compare ``runs``; a tight rerun only measures the time error of its run
+        self.runs = [r for r in self.all_runs if not time_error.is_rerun(r.task)]
+        self._reruns = {time_error.pair_key(r.labels): r for r in self.all_runs if time_error.is_rerun(r.task)}
+
+    def rerun(self, run: Run) -> Run | None:
+        """The tight rerun of ``run`` (studies/time_error.py), or None if the study asked for none."""
+        return self._reruns.get(time_error.pair_key(run.labels))
 
     def select(self, **labels) -> list[Run]:
         return [r for r in self.runs if all(r.labels.get(k) == v for k, v in labels.items())]
@@ -82,7 +92,7 @@ class Results:
     def table(self) -> pd.DataFrame:
         """One row per run: labels, key, status and the scalar results (nested one level, 'a.b')."""
         rows = []
-        for r in self.runs:
+        for r in self.all_runs:
             row = dict(r.labels, key=r.task.key, status=r.status, status_text=r.status_text(),
                        pending=r.pending)
             for k, v in r.summary.items():

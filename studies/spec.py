@@ -37,6 +37,7 @@ from sphch import scene as scenes
 from sphch.scene import SceneError
 from sphch.validation import REQUIRED, Key, check_table, in_range, one_of
 
+from . import time_error
 from .task import Task, resolve
 
 SPECS = Path(__file__).resolve().parent / "specs"
@@ -230,6 +231,10 @@ def validate(raw: Any, path: Path, reduced: bool = False) -> Study:
         tasks += _expand(f"runs[{i}]", g, red if reduced else None, path)
     if not tasks:
         raise SpecError("reduced.drop: the reduced variant leaves no runs")
+    try:
+        tasks += time_error.reruns(tasks, options.get("time_error", {}), names)
+    except SceneError as exc:
+        raise SpecError(str(exc)) from None
     return Study(study["name"], study["title"], study["description"], study["analysis"],
                  float(study["estimate_s"]), options, tuple(tasks), gates, reduced, str(path), raw)
 

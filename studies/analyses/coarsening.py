@@ -13,8 +13,10 @@ from sphch.validation import Key, in_range
 
 from .. import conclusions as say
 from .. import figures
+from .. import time_error
 from ..page import Conclusion, Figure, Page, Section, Table, quantities
-from .common import HEALTH, aligned, health_rows, health_table, label, max_epsilon, row, series, status_notes
+from .common import (HEALTH, aligned, health_rows, health_table, label, max_epsilon, recomputed_time_error, row,
+                     series, status_notes)
 
 OPTIONS = {
     "snapshots": Key(list, [0, 500, 1500, 3000, 6000], "snapshot times (the final state is added)", None),
@@ -23,6 +25,7 @@ OPTIONS = {
     "epsilon_window": Key(list, [], "[t0, t1] of the max_epsilon_* quantities (default: the fit window); "
                           "max_epsilon_*_fit is always over the fit window", None),
     "theory": Key((int, float), -1 / 3, "the exponent drawn as a line (Lifshitz-Slyozov)", in_range(-2, 2)),
+    "time_error": time_error.OPTION,
 }
 OMEGAS = (("omega_canny", "Canny edges (seed)"), ("omega_contour", "c = 1/2 contour length"))
 QUANTITIES = (*(f"{q}_{w}{s}" for w in ("canny", "contour") for q, s in (("exponent", ""), ("exponent", "_ci"),
@@ -67,7 +70,7 @@ def build(study, results) -> Page:
         figures=tuple(figs), tables=(Table("Fitted exponents", pd.DataFrame(fit_rows)),)))
 
     eps_window = tuple(float(v) for v in opts["epsilon_window"]) or window
-    sections.append(_epsilon_section(runs, opts["reference"], window, eps_window, rows))
+    sections.append(_epsilon_section(results, opts["reference"], window, eps_window, rows))
     rows += health_rows(runs)
     sections.append(Section("Conservation and cost", "Mass drift is max |m(t) - m(0)| / m(0); energy rises "
                             "count the output intervals over which the discrete energy grew.",
@@ -78,8 +81,16 @@ def build(study, results) -> Page:
 def _conclusions(runs, opts, window, eps_window, rows) -> list[Conclusion]:
     ref = opts["reference"]
     out = []
-    eps = {label(r): _value(rows, "max_epsilon_contour", r) for r in runs if r.method != ref}
-    canny = {label(r): _value(rows, "max_epsilon_canny", r) for r in runs if r.method != ref}
+    # a time-dominated epsilon is the time scheme's difference: it is named apart, never ranked
+    timed = {label(r): _row(rows, "max_epsilon_contour", r) for r in runs if r.method != ref}
+    dominated = {k: q for k, q in timed.items() if q.get("time_verdict") == time_error.DOMINATED}
+    eps = {k: q.get("value", math.nan) for k, q in timed.items() if k not in dominated}
+    canny = {}
+    for r in runs:
+        if r.method != ref:
+            q = _row(rows, "max_epsilon_canny", r)
+            tag = f", {time_error.DOMINATED}" if q.get("time_verdict") == time_error.DOMINATED else ""
+            canny[label(r)] = f"{say.num(q.get('value', math.nan))}{tag}"
     cost = {label(r): say.cost([r]) for r in runs}
     have, missing = say.ranked(eps)
     span = f"t in [{eps_window[0]:g}, {eps_window[1]:g}]"
@@ -88,14 +99,21 @@ def _conclusions(runs, opts, window, eps_window, rows) -> list[Conclusion]:
     if have:
         (best, v), (worst, w) = have[0], have[-1]
         text = (f"Closest to {ref} over {span}: {best}, max epsilon {say.num(v)} by the contour length "
-                f"({say.num(canny[best])} by Canny edges), at {cost[best]} against {ref}'s {ref_cost}")
+                f"({canny[best]} by Canny edges), at {cost[best]} against {ref}'s {ref_cost}")
         if len(have) > 1:
             text += f"; farthest: {worst}, max epsilon {say.num(w)} at {cost[worst]}"
         text += "."
         if missing:
             text += " Not measured for " + say.prose(missing) + "."
-    else:
+    elif not dominated:
         text = f"Agreement with {ref} over {span}: {say.NOT_MEASURED} (no run shares output times with a {ref} run)."
+    else:
+        text = f"Agreement with {ref} over {span}: no max epsilon that the time error does not dominate."
+    if dominated:
+        text += (f" {time_error.DOMINATED.capitalize()}, not a method difference (the time error of max epsilon "
+                 f"not below a third of it): " + "; ".join(
+                     f"{k}, max epsilon {say.num(q['value'])} with time error {say.num(q['time_error'])}"
+                     for k, q in dominated.items()) + ".")
     out.append(Conclusion(text, "epsilon(t) against " + ref + ", " + OMEGAS[1][1],
                           ("max_epsilon_contour", "max_epsilon_canny"), scene=say.scene_of(runs)))
     exps = {label(r): _value(rows, "exponent_contour", r) for r in runs}
@@ -115,13 +133,15 @@ def _conclusions(runs, opts, window, eps_window, rows) -> list[Conclusion]:
     return out
 
 
+def _row(rows, quantity, run) -> dict:
+    """The quantity row of ``run`` ({} if it has none)."""
+    want = {k: v for k, v in run.labels.items() if k != "scene"}
+    return next((r for r in rows if r["quantity"] == quantity and all(r.get(k) == v for k, v in want.items())), {})
+
+
 def _value(rows, quantity, run) -> float:
     """The value of the quantity row of ``run`` (NaN if it has none)."""
-    want = {k: v for k, v in run.labels.items() if k != "scene"}
-    for r in rows:
-        if r["quantity"] == quantity and all(r.get(k) == v for k, v in want.items()):
-            return r["value"]
-    return math.nan
+    return _row(rows, quantity, run).get("value", math.nan)
 
 
 def _theory_line(ser, window, slope) -> list[dict]:
@@ -136,13 +156,18 @@ def _theory_line(ser, window, slope) -> list[dict]:
     return []
 
 
-def _epsilon_section(runs, reference, window, eps_window, rows) -> Section:
+def _epsilon_section(results, reference, window, eps_window, rows) -> Section:
+    runs = results.runs
     refs = [r for r in runs if r.method == reference]
     ref = refs[0] if refs else None
     figs, text = [], (f"epsilon(t) = (Omega - Omega_{reference})^2 / Omega_{reference}^2 (seed eq. 27) over the "
                       f"fit window, for both Omega definitions; then the largest epsilon of every pair of runs. "
                       f"max_epsilon_* is the largest over t in [{eps_window[0]:g}, {eps_window[1]:g}], "
                       f"max_epsilon_*_fit over the whole fit window.")
+    if any(results.rerun(r) is not None for r in runs):
+        text += (f" Band and time_error: |epsilon - epsilon of the tight reruns| (docs/studies.md#time-error); a "
+                 f"max epsilon whose time error is not below a third of it is {time_error.DOMINATED}, the time "
+                 f"scheme's difference rather than the methods'.")
     if ref is None or not ref.has_data:
         why = "not in this study" if ref is None else ref.status_text()
         text += f" The reference {reference} has no data ({why}), so there is no epsilon against it yet."
@@ -158,13 +183,19 @@ def _epsilon_section(runs, reference, window, eps_window, rows) -> Section:
             for r in runs:
                 if r is ref:
                     continue
-                t, a, b = aligned(r, ref, name, window)
-                eps = metrics.epsilon(a, b)
-                ser.append({"label": label(r), "x": t, "y": eps})
-                numbers += [{"run": label(r), "t": x, "epsilon": e} for x, e in zip(t, eps)]
+                t, eps, err = _epsilon_with_time_error(results, r, ref, name, window)
+                s = {"label": label(r), "x": t, "y": eps}
+                if err is not None:
+                    # the band's floor keeps it on a log axis where the time error exceeds epsilon itself
+                    s["band"] = (np.maximum(eps - err, eps * 1e-3), eps + err)
+                ser.append(s)
+                numbers += [{"run": label(r), "t": x, "epsilon": e, "time_error": d}
+                            for x, e, d in zip(t, eps, np.full(eps.shape, math.nan) if err is None else err)]
                 for suffix, w in (("", eps_window), ("_fit", window)):
-                    rows.append(row(name.replace("omega", "max_epsilon") + suffix,
-                                    max_epsilon(r, ref, name, w) if r.has_data else math.nan, r))
+                    v = max_epsilon(r, ref, name, w) if r.has_data else math.nan
+                    rows.append(row(name.replace("omega", "max_epsilon") + suffix, v, r,
+                                    **recomputed_time_error(results, [r, ref], v,
+                                                            lambda a, b: max_epsilon(a, b, name, w))))
             figs.append(Figure(f"epsilon(t) against {reference}, {title}", figures.line_plot(
                 ser, xlabel="t", ylabel="epsilon", logx=True, logy=True, notes=status_notes(runs)),
                 pd.DataFrame(numbers)))
@@ -176,3 +207,21 @@ def _epsilon_section(runs, reference, window, eps_window, rows) -> Section:
                           **{f"max eps ({t})": max_epsilon(a, b, n, window) for n, t in OMEGAS}})
     return Section("Agreement between methods (seed eq. 27)", text, figures=tuple(figs),
                    tables=(Table("Largest epsilon of every pair of runs", pd.DataFrame(pairs)),))
+
+
+def _epsilon_with_time_error(results, run, ref, name, window):
+    """epsilon(t) of ``run`` against ``ref`` and its time error at each time, |epsilon - epsilon of the
+    tight reruns| (None where the study has no reruns; NaN where a rerun lacks that time)."""
+    t, a, b = aligned(run, ref, name, window)
+    eps = metrics.epsilon(a, b)
+    tight, tight_ref = results.rerun(run), results.rerun(ref)
+    if tight is None and tight_ref is None:
+        return t, eps, None
+    err = np.full(eps.shape, math.nan)
+    if (tight or run).has_data and (tight_ref or ref).has_data:
+        tt, ta, tb = aligned(tight or run, tight_ref or ref, name, window)
+        for i, x in enumerate(t):
+            j = np.flatnonzero(np.isclose(tt, x, rtol=1e-9))
+            if j.size:
+                err[i] = abs(eps[i] - metrics.epsilon(ta[j[:1]], tb[j[:1]])[0])
+    return t, eps, err

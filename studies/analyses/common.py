@@ -8,6 +8,7 @@ import numpy as np
 
 from sphch import metrics
 
+from .. import time_error
 from ..results import Run
 
 BASE_LABELS = ("group", "method", "scene")
@@ -102,3 +103,30 @@ def health_table(runs: list[Run], omit: tuple[str, ...] = ()):
                      "energy_increases": s.get("energy_increases", math.nan), "steps": s.get("steps"),
                      "rejected": s.get("rejected_steps"), "wall_time_s": s.get("wall_time_s", math.nan)})
     return pd.DataFrame(rows)
+
+
+def recomputed_time_error(results, runs: list[Run], value: float, measure) -> dict:
+    """The time-error columns of ``value = measure(*runs)``: |value - measure(the tight reruns)|.
+
+    A run without a tight rerun stands for itself; {} when none of the runs has one (the study asked
+    for none); a time error that cannot be measured (a rerun without data) is NaN, "not measured".
+    """
+    tight = [results.rerun(r) for r in runs]
+    if all(t is None for t in tight):
+        return {}
+    if any(t is not None and not t.has_data for t in tight):
+        return time_error.fields(value, math.nan)
+    return time_error.fields(value, abs(value - measure(*[t or r for t, r in zip(tight, runs)])))
+
+
+def distance_time_error(results, runs: list[Run], value: float, distance) -> dict:
+    """The time-error columns of a distance ``value`` between runs: the sum over the runs of the distance
+    of each to its own tight rerun, which bounds how far the time error can move ``value`` (the
+    triangle inequality). {} when none of the runs has a rerun; NaN when a rerun has no data."""
+    pairs = [(r, results.rerun(r)) for r in runs]
+    pairs = [(r, t) for r, t in pairs if t is not None]
+    if not pairs:
+        return {}
+    if any(not (r.has_data and t.has_data) for r, t in pairs):
+        return time_error.fields(value, math.nan)
+    return time_error.fields(value, sum(distance(r, t) for r, t in pairs))

@@ -20,6 +20,7 @@ from sphch.validation import Key, in_range, one_of
 
 from .. import conclusions as say
 from .. import figures
+from .. import time_error
 from ..page import Conclusion, Figure, Page, Section, Table, quantities
 from .common import row
 
@@ -144,6 +145,8 @@ def build(study, results) -> Page:
     sections.append(_disorder_section(results, norm, tol, factor, rows))
     rows += [row("mass_leak", r.summary.get("mass_leak", math.nan) if r.ok else math.nan, r)
              for r in results.runs]
+    # operators alone, no time stepping: every quantity's time error is zero, so none is time-dominated
+    rows = [dict(q, **time_error.fields(q["value"], 0.0)) for q in rows]
     return Page(tuple(sections), quantities(rows), tuple(_conclusions(by_method, rows, norm)))
 
 

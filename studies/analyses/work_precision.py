@@ -19,8 +19,9 @@ from sphch.validation import Key, in_range
 
 from .. import conclusions as say
 from .. import figures
+from .. import time_error
 from ..page import Conclusion, Figure, Page, Section, Table, quantities
-from .common import aligned, label, row, status_notes
+from .common import aligned, coords, distance_time_error, label, row, status_notes
 
 
 def _pairs(v):
@@ -33,6 +34,7 @@ def _pairs(v):
 OPTIONS = {
     "pairs": Key(list, [], "[{title, ladder = [groups], reference = group}, ...]", _pairs),
     "t_from": Key((int, float), 0.0, "errors are measured at outputs from this time on", in_range(0, None)),
+    "time_error": time_error.OPTION,
 }
 LADDER_KEYS = ("time.tolerance", "time.dt")
 RESOLUTION_KEYS = ("domain.spacing",)  # a competitor's own ladder too: the conclusion picks its best point
@@ -79,13 +81,33 @@ def build(study, results) -> Page:
         ladder = [r for g in pair["ladder"] for r in results.select(group=g)]
         if ladder:
             refs = results.select(group=pair["reference"])
-            errors = {}
-            sections.append(_pair_section(ladder, refs, pair["title"], pair["reference"], opts["t_from"], rows,
-                                          errors))
-            said += cheapest(ladder, refs, pair["title"], errors, group=len(pair["ladder"]) > 1)
+            errors, dominated = {}, set()
+            sections.append(_pair_section(results, ladder, refs, pair["title"], pair["reference"], opts["t_from"],
+                                          rows, errors, dominated))
+            said += cheapest(ladder, refs, pair["title"], errors, group=len(pair["ladder"]) > 1, dominated=dominated)
+            said += time_dominated(ladder, rows, pair["title"])
     if not said:
         said.append(Conclusion(f"Error against cost: {say.NOT_MEASURED} (no ladder group of this study has runs)."))
     return Page(tuple(sections), quantities(rows), tuple(said))
+
+
+def time_dominated(ladder, rows, title: str) -> list[Conclusion]:
+    """The ladder runs whose field error the time error dominates, named apart: their error is the time
+    scheme's, so the figure's ranking of them says nothing about their method; [] when there are none."""
+    hit = []
+    for r in ladder:
+        want = coords(r)
+        q = next((q for q in rows if q["quantity"] == "field_error"
+                  and all(q.get(k) == v for k, v in want.items())), {})
+        if q.get("time_verdict") == time_error.DOMINATED:
+            hit.append((r, q))
+    if not hit:
+        return []
+    return [Conclusion(f"{title}: {len(hit)} of {len(ladder)} runs are {time_error.DOMINATED} (the time error of "
+                       "their field error not below a third of it), so their error is the time scheme's, not "
+                       "their method's: " + "; ".join(f"{label(r, group=True)} error {q['value']:.2g}, time error "
+                                                      f"{q['time_error']:.2g}" for r, q in hit) + ".",
+                       f"{title}: field error against wall time", ("field_error",))]
 
 
 def _reference(run, refs):
@@ -93,14 +115,18 @@ def _reference(run, refs):
     return next((x for x in refs if x.method == run.method), refs[0] if refs else None)
 
 
-def cheapest(ladder, refs, title: str, errors: dict, group: bool = False) -> list[Conclusion]:
+def cheapest(ladder, refs, title: str, errors: dict, group: bool = False, dominated=frozenset()) -> list[Conclusion]:
     """Which competitor reaches a common field error at the least wall time, one sentence per reference run.
 
     A competitor is a line of the figure with its spacings merged (a method, or a scheme); the target is
     the smallest field error every competitor reaches, so each has a run that meets it and the costs
     compare like with like. Errors against different reference runs are never compared. ``errors``: the
-    field error of each ladder run, by task key; ``group``: name each competitor's group too.
+    field error of each ladder run, by task key; ``group``: name each competitor's group too; ``dominated``:
+    the task keys of the runs whose field error is time-dominated, marked so where the sentence names them.
     """
+    def tag(r) -> str:
+        return f" ({time_error.DOMINATED})" if r.task.key in dominated else ""
+
     out = []
     by_ref = {}
     for r in ladder:
@@ -132,14 +158,14 @@ def cheapest(ladder, refs, title: str, errors: dict, group: bool = False) -> lis
             segments = [p for i, p in enumerate(front) if i == 0 or p[0] != front[i - 1][0]]
             text += ("most accurate for the cost " + ", then ".join(f"{k} from {w:.3g} s" for k, _, w, _ in segments)
                      + " (the runs no other run beats on both wall time and error: "
-                     + "; ".join(f"{k} {w:.3g} s, {_where(r)}, error {e:.2g}" for k, e, w, r in front) + ").")
+                     + "; ".join(f"{k} {w:.3g} s, {_where(r)}, error {e:.2g}{tag(r)}" for k, e, w, r in front) + ").")
         else:
             text += f"no run comes within an error of {USEFUL:g}."
         if len(ranked) > 1:
             (first, (_, w0, _)), (second, (_, w1, _)) = ranked[0], ranked[1]
             text += (f" To reach {target:.2g}, the smallest error every line reaches, {first} is the cheapest, "
                      f"{w1 / w0:.2g} times cheaper than {second}; the cheapest run of each there: "
-                     + "; ".join(f"{k} {w:.3g} s ({_where(r)})" for k, (e, w, r) in ranked) + ".")
+                     + "; ".join(f"{k} {w:.3g} s ({_where(r)}){tag(r)}" for k, (e, w, r) in ranked) + ".")
         if missing:
             text += " Not measured for " + say.prose(missing) + "."
         out.append(Conclusion(text, figure, ("field_error",), scene=scene))
@@ -162,7 +188,7 @@ def _where(run) -> str:
     return " ".join(f"{k.split('.')[-1]}={v}" for k, v in run.labels.items() if k in keep) or "its only run"
 
 
-def _pair_section(ladder, refs, title_, ref_name, t_from, rows, errors) -> Section:
+def _pair_section(results, ladder, refs, title_, ref_name, t_from, rows, errors, dominated) -> Section:
     table, lines = [], {}
     for r in ladder:
         ref = _reference(r, refs)
@@ -172,27 +198,46 @@ def _pair_section(ladder, refs, title_, ref_name, t_from, rows, errors) -> Secti
             pending = ref is not None and ref.pending
         else:
             fe, oe, why, pending = field_error(r, ref, t_from), omega_error(r, ref, t_from), "", False
+        # the time error of a distance to the reference: each run's distance to its own tight rerun
+        both = [r] + ([ref] if ref is not None else [])
+        fe_t = distance_time_error(results, both, fe, lambda a, b: field_error(a, b, t_from))
+        oe_t = distance_time_error(results, both, oe, lambda a, b: omega_error(a, b, t_from))
         wall = r.summary.get("wall_time_s", math.nan) if r.has_data else math.nan
         note = why or ("" if r.ok else r.status_text())
         errors[r.task.key] = fe
-        rows.append(row("field_error", fe, r, note=note, pending=pending or r.pending))
-        rows.append(row("omega_error", oe, r, note=note, pending=pending or r.pending))
+        if fe_t.get("time_verdict") == time_error.DOMINATED:
+            dominated.add(r.task.key)
+        rows.append(row("field_error", fe, r, note=note, pending=pending or r.pending, **fe_t))
+        rows.append(row("omega_error", oe, r, note=note, pending=pending or r.pending, **oe_t))
         table.append({"run": label(r, group=True), "reference": label(ref) if ref else "—", "wall_time_s": wall,
-                      "steps": r.summary.get("steps"), "field error": fe, "Omega error": oe,
-                      "status": r.status_text()})
-        lines.setdefault(_line(r), []).append((wall, fe, oe))
+                      "steps": r.summary.get("steps"), "field error": fe,
+                      "field time error": fe_t.get("time_error", math.nan),
+                      "field verdict": fe_t.get("time_verdict", ""), "Omega error": oe,
+                      "Omega time error": oe_t.get("time_error", math.nan),
+                      "Omega verdict": oe_t.get("time_verdict", ""), "status": r.status_text()})
+        lines.setdefault(_line(r), []).append((wall, fe, oe, fe_t.get("time_error", math.nan),
+                                               oe_t.get("time_error", math.nan)))
     figs = []
+    timed = any(math.isfinite(p[3]) for pts in lines.values() for p in pts)
     for k, title in ((1, "field error"), (2, "Omega error")):
-        ser = [{"label": name, "x": [p[0] for p in pts], "y": [p[k] for p in pts]}
-               for name, pts in lines.items()]
-        ser = [dict(s, x=np.asarray(s["x"])[np.argsort(s["x"])], y=np.asarray(s["y"])[np.argsort(s["x"])])
-               for s in ser]
+        ser = []
+        for name, pts in lines.items():
+            pts = sorted(pts, key=lambda p: p[0])
+            s = {"label": name, "x": [p[0] for p in pts], "y": [p[k] for p in pts]}
+            if timed:
+                s["yerr"] = [p[k + 2] for p in pts]
+            ser.append(s)
         figs.append(Figure(f"{title_}: {title} against wall time", figures.line_plot(
             ser, xlabel="wall time (s)", ylabel=f"relative {title}", logx=True, logy=True,
-            notes=status_notes(ladder)), pd.DataFrame(table)))
+            notes=status_notes(ladder)), pd.DataFrame(table),
+            "Error bars: the time error of each point (its runs against their tight reruns)." if timed else ""))
     refs_text = ", ".join(f"{label(x)} ({x.status_text()})" for x in refs) or "none"
     text = (f"Every run against the reference group '{ref_name}': {refs_text}. Field error: "
             f"the largest relative L2 distance of the sampled field over the outputs from t = {t_from:g}; "
             f"Omega error: the largest relative difference of the contour length over the same outputs.")
+    if timed:
+        text += (" Time error (docs/studies.md#time-error): the same distance between each run and its tight rerun, "
+                 "the reference's added where it has one; a point whose time error is not below a third of its "
+                 f"error is {time_error.DOMINATED}: its error is the time scheme's, not the method's.")
     return Section(title_, text, figures=tuple(figs),
                    tables=(Table("Runs", pd.DataFrame(table)),))

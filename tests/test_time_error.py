@@ -1,0 +1,172 @@
+"""The time error of a compared quantity (studies/time_error.py): tight reruns added by the spec, each
+compared quantity measured against them, and a quantity whose time error is not below a third of it
+marked time-dominated, on the page and by its gate."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sphch.scene import SceneError
+from studies import gates as gate_eval
+from studies import spec as specs
+from studies import time_error
+from studies.analyses import coarsening
+from studies.analyses.common import distance_time_error
+from studies.page import quantities
+from studies.spec import Gate
+
+from .conftest import write_spec
+
+TIMES = [0.0, 100.0, 200.0, 300.0, 400.0]
+REF_OMEGA = np.array([0.0, 400.0, 300.0, 250.0, 200.0])
+
+
+def fake_run(method, omega, **labels):
+    """A run with only what the epsilon section reads: labels, status and the two Omega series."""
+    summary = {"status": "ok", "times": TIMES, "omega_contour": list(omega), "omega_canny": list(omega)}
+    return SimpleNamespace(labels={"group": "g", "method": method, "scene": "paper_periodic", **labels},
+                           method=method, summary=summary, task=SimpleNamespace(key=f"{method}{labels}"), ok=True,
+                           pending=False, has_data=True, status_text=lambda: "ok")
+
+
+def fake_results(rel: float, tight_rel: float):
+    """spectral a relative ``rel`` off fd, and its tight rerun ``tight_rel`` off fd's tight rerun (fd's
+    tight rerun is fd itself): the time error of max epsilon is |rel^2 - tight_rel^2|."""
+    fd, spectral = fake_run("fd", REF_OMEGA), fake_run("spectral", REF_OMEGA * (1 + rel))
+    tight = {id(fd): fake_run("fd", REF_OMEGA, time_rerun=0.1),
+             id(spectral): fake_run("spectral", REF_OMEGA * (1 + tight_rel), time_rerun=0.1)}
+    return SimpleNamespace(runs=[fd, spectral], rerun=lambda r: tight.get(id(r)))
+
+
+GATE = Gate("max epsilon against fd, spectral", "accuracy", "max_epsilon_contour", {"method": "spectral"}, "max",
+            "<=", 0.05, None, "both")
+
+
+def epsilon_page(rel, tight_rel):
+    rows = []
+    section = coarsening._epsilon_section(fake_results(rel, tight_rel), "fd", (100, 400), (100, 400), rows)
+    q = next(r for r in rows if r["quantity"] == "max_epsilon_contour")
+    return q, rows, section
+
+
+def test_an_epsilon_the_time_error_dominates_is_marked_and_fails_its_gate_though_inside_the_bound():
+    # epsilon 1e-4 against fd; the tight reruns give 4e-6: the time error 9.6e-5 is most of it
+    q, rows, section = epsilon_page(0.01, 0.002)
+    assert q["value"] == pytest.approx(1e-4) and q["time_error"] == pytest.approx(1e-4 - 4e-6)
+    assert q["time_verdict"] == time_error.DOMINATED
+    [g] = gate_eval.evaluate([GATE], quantities(rows), reduced=False)
+    assert g["margin"] > 0 and g["status"] == "fail" and g["note"].startswith(time_error.DOMINATED)
+    assert g["time_error"] == pytest.approx(q["time_error"])
+    assert "time_error" in section.figures[0].data.columns
+    study = SimpleNamespace(options={"reference": "fd", "theory": -1 / 3})
+    text = coarsening._conclusions(fake_results(0.01, 0.002).runs, study.options, (100, 400), (100, 400), rows)[0].text
+    assert "Time-dominated, not a method difference" in text and "Closest to fd" not in text
+
+
+def test_an_epsilon_above_its_time_error_is_a_method_difference_and_its_gate_passes():
+    # the tight reruns give (0.0099)^2 = 9.8e-5: the time error 2e-6 is far below a third of 1e-4
+    q, rows, _ = epsilon_page(0.01, 0.0099)
+    assert q["time_error"] == pytest.approx(1e-4 - 0.0099 ** 2) and q["time_verdict"] == time_error.RESOLVED
+    [g] = gate_eval.evaluate([GATE], quantities(rows), reduced=False)
+    assert g["status"] == "pass" and g["note"] == ""
+
+
+def test_a_rerun_without_data_leaves_the_time_error_not_measured_and_the_gate_failed():
+    results = fake_results(0.01, 0.0099)
+    tight = results.rerun(results.runs[1])
+    tight.has_data, tight.ok = False, False
+    rows = []
+    coarsening._epsilon_section(results, "fd", (100, 400), (100, 400), rows)
+    q = next(r for r in rows if r["quantity"] == "max_epsilon_contour")
+    assert math.isnan(q["time_error"]) and q["time_verdict"] == time_error.NOT_MEASURED
+    [g] = gate_eval.evaluate([GATE], quantities(rows), reduced=False)
+    assert g["status"] == "fail"
+
+
+def test_rows_without_a_time_error_are_gated_on_their_value_alone():
+    rows = quantities([{"quantity": "max_epsilon_contour", "value": 0.01, "method": "spectral"}])
+    [g] = gate_eval.evaluate([GATE], rows, reduced=False)
+    assert g["status"] == "pass"
+
+
+def test_the_verdict_is_a_third_of_the_value():
+    assert time_error.verdict(0.3, 0.0999) == time_error.RESOLVED
+    assert time_error.verdict(0.3, 0.1) == time_error.DOMINATED
+    assert time_error.verdict(-0.3, 0.05) == time_error.RESOLVED  # a signed difference: its size counts
+    assert time_error.verdict(0.0, 0.0) == time_error.RESOLVED    # no time stepping at all
+    assert time_error.verdict(0.3, math.nan) == time_error.NOT_MEASURED
+
+
+def test_the_time_error_of_a_distance_sums_each_runs_distance_to_its_rerun():
+    a, ref = SimpleNamespace(name="a", has_data=True), SimpleNamespace(name="ref", has_data=True)
+    tight = {"a": SimpleNamespace(name="a'", has_data=True), "ref": SimpleNamespace(name="ref'", has_data=True)}
+    results = SimpleNamespace(rerun=lambda r: tight.get(r.name))
+    dist = {("a", "a'"): 0.02, ("ref", "ref'"): 0.005}
+    got = distance_time_error(results, [a, ref], 0.1, lambda x, y: dist[(x.name, y.name)])
+    assert got == {"time_error": pytest.approx(0.025), "time_verdict": time_error.RESOLVED}
+    assert distance_time_error(results, [a, ref], 0.07, lambda x, y: dist[(x.name, y.name)])["time_verdict"] \
+        == time_error.DOMINATED
+    assert distance_time_error(SimpleNamespace(rerun=lambda r: None), [a, ref], 0.1, None) == {}
+
+
+SIM_SPEC = """
+[study]
+name = "t"
+title = "t"
+analysis = "coarsening"
+estimate_s = 1
+[study.options]
+{option}
+[[runs]]
+name = "grid"
+scene = "paper_periodic"
+methods = ["fd", "spectral"]
+set = {{ "domain.size" = [16, 16], "time.t_end" = 10 }}
+[[runs]]
+name = "explicit"
+scene = "paper_periodic"
+methods = ["spectral"]
+set = {{ "domain.size" = [16, 16], "time.t_end" = 10, "time.scheme" = "explicit-euler" }}
+"""
+
+
+def test_the_spec_adds_one_tight_rerun_per_simulation_of_the_groups_asked(tmp_path):
+    study = specs.load(write_spec(tmp_path, SIM_SPEC.format(option="time_error = { factor = 0.1 }")))
+    reruns = [t for t in study.tasks if time_error.is_rerun(t)]
+    assert len(study.tasks) == 6 and len(reruns) == 3
+    for t in reruns:
+        base = next(b for b in study.tasks if not time_error.is_rerun(b)
+                    and time_error.pair_key(b.labels) == time_error.pair_key(t.labels))
+        tb, tt = base.params["scene"]["time"], t.params["scene"]["time"]
+        key = "dt" if tb["scheme"] == "explicit-euler" else "tolerance"
+        assert tt[key] == pytest.approx(0.1 * tb[key]) and t.labels[time_error.LABEL] == 0.1 and t.key != base.key
+    only = specs.load(write_spec(tmp_path, SIM_SPEC.format(option='time_error = { factor = 0.5, groups = ["grid"] }')))
+    assert {t.labels["group"] for t in only.tasks if time_error.is_rerun(t)} == {"grid"}
+    none = specs.load(write_spec(tmp_path, SIM_SPEC.format(option="")))
+    assert not any(time_error.is_rerun(t) for t in none.tasks)
+
+
+@pytest.mark.parametrize("option", ["time_error = { factor = 1.5 }", "time_error = { groups = ['grid'] }",
+                                    "time_error = { factor = 0.1, groups = ['nothing'] }"])
+def test_a_bad_time_error_option_names_its_key(tmp_path, option):
+    with pytest.raises(SceneError) as err:
+        specs.load(write_spec(tmp_path, SIM_SPEC.format(option=option)))
+    assert "time_error" in str(err.value)
+
+
+def test_results_keep_the_reruns_apart_and_pair_each_with_its_run(tmp_path):
+    from studies.results import Results
+    from studies.store import Store
+
+    study = specs.load(write_spec(tmp_path, SIM_SPEC.format(option="time_error = { factor = 0.1 }")))
+    res = Results(study.tasks, Store(tmp_path / "store"), {})
+    assert len(res.runs) == 3 and len(res.all_runs) == 6
+    for r in res.runs:
+        assert res.rerun(r).labels[time_error.LABEL] == 0.1 and res.rerun(r).method == r.method
+    assert len(res.table()) == 6 and "time_rerun" in res.table().columns
+    assert isinstance(res.table(), pd.DataFrame)

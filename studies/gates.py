@@ -75,9 +75,10 @@ def _one(g: Gate, q: pd.DataFrame) -> dict:
         if blocked:
             # the margin may be fine, but the number is the time scheme's: not evidence about the method
             out["status"] = "fail"
-            notes.insert(0, f"{time_error.DOMINATED}: {len(blocked)} of {len(timed)} rows have a time error "
-                         f"not below a third of their value, or none measured "
-                         f"({', '.join(sorted(set(blocked)))}); largest time error {out['time_error']:.3g}")
+            dominated, missing = blocked.count(time_error.DOMINATED), blocked.count(time_error.NOT_MEASURED)
+            notes.insert(0, f"{time_error.DOMINATED}: of {len(timed)} rows, {dominated} with a time error not below "
+                         f"a third of the value, {missing} with none measured; largest time error "
+                         f"{out['time_error']:.3g}")
     out["note"] = "; ".join(notes)
     return out
 

@@ -56,10 +56,10 @@ def tight_scene(scene: dict, factor: float) -> dict:
     """The resolved scene with its time error made ``factor`` times smaller: tolerance, or dt if explicit."""
     data = copy.deepcopy(scene)
     tm = data["time"]
-    if tm["scheme"] == "explicit-euler":
-        tm["dt"] = tm["dt"] * factor
-    else:
-        tm["tolerance"] = tm["tolerance"] * factor
+    key = "dt" if tm["scheme"] == "explicit-euler" else "tolerance"
+    # rounded to 12 digits, so that 1e-5 x 0.1 is 1e-6, not 1.0000000000000002e-06: a rerun that is
+    # another run of the study (a ladder's next tolerance) has its key, and is computed once
+    tm[key] = float(f"{tm[key] * factor:.12g}")
     return scenes.validate(data, "<time-error rerun>").data
 
 

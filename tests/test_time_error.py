@@ -170,3 +170,15 @@ def test_results_keep_the_reruns_apart_and_pair_each_with_its_run(tmp_path):
         assert res.rerun(r).labels[time_error.LABEL] == 0.1 and res.rerun(r).method == r.method
     assert len(res.table()) == 6 and "time_rerun" in res.table().columns
     assert isinstance(res.table(), pd.DataFrame)
+
+
+def test_a_rerun_that_is_another_ladder_point_is_that_run(tmp_path):
+    text = SIM_SPEC.format(option='time_error = { factor = 0.1, groups = ["grid"] }').replace(
+        '"time.t_end" = 10 }', '"time.t_end" = 10 }\nsweep = { "time.tolerance" = [1e-5, 1e-6] }', 1)
+    study = specs.load(write_spec(tmp_path, text))
+    runs = {(t.method, t.params["scene"]["time"]["tolerance"]): t.key for t in study.tasks
+            if not time_error.is_rerun(t) and t.labels["group"] == "grid"}
+    reruns = {(t.method, t.labels["time.tolerance"]): t.key for t in study.tasks if time_error.is_rerun(t)}
+    # 1e-5 x 0.1 is 1.0000000000000002e-06 in floating point: rounded, it is the 1e-6 run
+    assert reruns[("fd", 1e-5)] == runs[("fd", 1e-6)] and reruns[("spectral", 1e-5)] == runs[("spectral", 1e-6)]
+    assert reruns[("fd", 1e-6)] not in runs.values()

@@ -222,7 +222,7 @@ def _pair_section(results, ladder, refs, title_, ref_name, t_from, rows, errors,
     for k, title in ((1, "field error"), (2, "Omega error")):
         ser = []
         for name, pts in lines.items():
-            pts = sorted(pts, key=lambda p: p[0])
+            pts = sorted(pts, key=lambda p: (not math.isfinite(p[0]), p[0]))  # a run without a time last
             s = {"label": name, "x": [p[0] for p in pts], "y": [p[k] for p in pts]}
             if timed:
                 s["yerr"] = [p[k + 2] for p in pts]

@@ -244,8 +244,8 @@ class ImplicitBDF2(ConvexBDF2):
     Past the convexity scale (``Splitting.implicit_weight`` < 1) a step's functional is no longer
     provably convex, so neither uniqueness nor energy decrease is guaranteed; Newton starts from the
     quadratic predictor, which lies within the local error of the solution that continues the
-    trajectory, and a step whose Newton iteration fails is retried at a quarter of the step, where it
-    is convex again. The convex-splitting BDF2 lets theta fall past that scale, and its splitting
+    trajectory, and a step whose Newton iteration fails is retried at a quarter of the step (the
+    driver's rule), down to below the convexity scale, where the problem is convex again. The convex-splitting BDF2 lets theta fall past that scale, and its splitting
     defect, not BDF2's own truncation error, then limits the step (docs/schemes.md, "implicit").
     """
 

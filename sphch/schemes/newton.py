@@ -41,7 +41,7 @@ from .control import ladder_up
 from .model import implicit_inverse
 from .splitting import Splitting
 
-KRYLOV_RTOL = 1e-2     # looser (1e-1) let the seed's sharp box drive Newton iterates onto c = 1 in floating point
+KRYLOV_RTOL = 1e-2     # looser (1e-1), with the former damped update, let the seed's sharp box drive iterates onto c = 1
 KRYLOV_RESTART = 40
 KRYLOV_CYCLES = 5
 MAX_NEWTON = 12
@@ -121,10 +121,9 @@ def _update(c, delta, W, singular: bool) -> tuple[np.ndarray, float]:
     return new, float(np.max(np.abs(new - c - delta)))
 
 
-def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: float, x0=None):
+def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: float):
     """x with J x = rhs, J v = a v - h M Lmu (D v - kh Lc v): GMRES to ``rtol`` preconditioned by the
-    resolvent at one S with the diagonal scaling of ``_preconditioner``. Used for Newton's update and
-    for the error estimate's filter (alpha - h J)^-1."""
+    resolvent at one S with the diagonal scaling of ``_preconditioner``: Newton's update."""
     disc, M = model.disc, model.fe.M
     n = disc.n
     S, lam = _preconditioner(D, ladder_up(CAP_FACTOR * model.fe.kappa * disc.lap_bound))
@@ -142,7 +141,7 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     def tick(_):
         iters[0] += 1
 
-    x, _ = spla.gmres(spla.LinearOperator((n, n), matvec=jac, dtype=float), rhs, x0=x0,
+    x, _ = spla.gmres(spla.LinearOperator((n, n), matvec=jac, dtype=float), rhs,
                       M=spla.LinearOperator((n, n), matvec=prec, dtype=float),
                       rtol=rtol, atol=0.0, restart=KRYLOV_RESTART, maxiter=KRYLOV_CYCLES,
                       callback=tick, callback_type="pr_norm")

@@ -25,12 +25,15 @@ $(STAMP): pyproject.toml
 study: $(STAMP)
 	$(BIN)/sphch study-all --out $(REPORTS) $(STUDY_FLAGS)
 
-# Includes the reduced variant of every study with its gates (tests/test_studies_reduced.py).
+# Includes the reduced variant of every study with its gates (tests/test_studies_reduced.py). The
+# tests run in TEST_WORKERS processes; those that read the reduced studies share one (pytest-xdist's
+# loadgroup), which starts them first: they are the longest part.
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m slow -n $(TEST_WORKERS)
 
 bench: $(STAMP)
 	$(BIN)/python -m bench --out reports

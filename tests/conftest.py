@@ -18,6 +18,14 @@ SCENES = ROOT / "studies" / "scenes"
 SPHCH = [sys.executable, "-m", "sphch.cli"]
 
 
+def pytest_collection_modifyitems(items):
+    """Under `pytest -n N --dist loadgroup` (make test) every test that reads the reduced studies runs
+    in one worker, so the studies are computed once."""
+    for item in items:
+        if "reduced" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("reduced"))
+
+
 @pytest.fixture(scope="session")
 def reduced(tmp_path_factory):
     """Every shipped study's reduced variant, computed once: (report folder, the finished process)."""

@@ -5,6 +5,7 @@ edge, no legend over the data; and the checker itself catches each of those faul
 from __future__ import annotations
 
 import math
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -16,13 +17,15 @@ from studies import spec as specs
 plt = figures.plt
 
 
-def test_every_figure_of_every_reduced_study_passes_inspection(reduced):
+def test_every_figure_of_every_reduced_study_passes_inspection(reduced, capsys):
+    """The check as `python -m studies.figcheck REPORTS --reduced` runs it on a report folder."""
     out, _ = reduced
-    studies = [specs.load(p, reduced=True) for p in specs.shipped()]
-    got = figcheck.inspect_pages(studies, out)
-    for s in studies:
-        assert got[s.name + " (figures)"] >= 1, s.name
-        assert got[s.name] == [], s.name
+    assert figcheck.main([str(out), "--reduced"]) == 0
+    printed = capsys.readouterr().out
+    for p in specs.shipped():
+        name = specs.load(p, reduced=True).name
+        counts = re.search(rf"^{re.escape(name)}: (\d+) figures, (\d+) problems$", printed, re.M)
+        assert counts and int(counts[1]) >= 1 and counts[2] == "0", (name, printed)
 
 
 def _good():
@@ -130,12 +133,6 @@ def test_a_snapshot_grid_shows_a_failed_run_with_its_whole_reason():
     fig, axes = plt.subplots(1, 1)
     figures.final_field(axes, bad)
     assert axes.texts[0].get_text().split() == f"failed: {reason}".split()
-
-
-def test_the_figure_check_runs_on_a_report_folder(reduced, capsys):
-    out, _ = reduced
-    assert figcheck.main([str(out), "--reduced"]) == 0
-    assert "paper-contact-angle: 2 figures, 0 problems" in capsys.readouterr().out
 
 
 def test_wrap_drops_nothing():

@@ -28,13 +28,13 @@ name = "kill-test"
 title = "kill test"
 analysis = "coarsening"
 estimate_s = 10
-options = {{ snapshots = [0, 100], window = [50, 300], reference = "spectral" }}
+options = {{ snapshots = [0, 100], window = [50, 150], reference = "spectral" }}
 
 [[runs]]
 name = "grid"
 scene = "paper_periodic"
 methods = ["spectral"]
-set = {{ "domain.size" = [32, 32], "time.t_end" = 300, "time.outputs" = [50, 100, 200, 300], "time.tolerance" = 3e-4 }}
+set = {{ "domain.size" = [32, 32], "time.t_end" = 150, "time.outputs" = [50, 100, 150] }}
 sweep = {{ "initial.seed" = {seeds} }}
 """
 

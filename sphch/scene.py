@@ -154,9 +154,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "disorder": Key(NUMBER, 0.0, "each particle displaced uniformly by up to +-d L0 per axis",
                         in_range(0, 0.5, hi_open=True)),
         "seed": Key(int, 0, "seed of the disorder", in_range(0, 2**63 - 1)),
-        "solver": Key(str, "auto", "semi-implicit linear solver: 'krylov' (GMRES, FFT-preconditioned), "
-                      "'lu' (sparse LU, refactorised per dt; small problems), 'auto' (= 'krylov')",
-                      one_of("auto", "krylov", "lu")),
+        "solver": Key(str, "auto", "semi-implicit linear solver: 'cg' (conjugate gradients in the particle-"
+                      "volume inner product, lattice FFT/DCT-preconditioned), 'krylov' (GMRES, the same "
+                      "preconditioner), 'lu' (sparse LU, refactorised per dt; small problems), 'auto' (= 'cg')",
+                      one_of("auto", "cg", "krylov", "lu")),
     },
     "fd": {
         "stencil": Key(str, "5-point", "finite-difference Laplacian stencil", one_of("5-point")),

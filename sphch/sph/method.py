@@ -5,7 +5,8 @@ Particles on the cell-centred lattice with seeded disorder and Shepard volumes
 Brookshaw Laplacian as one sparse matrix L (``operators``, seed eq. 10; the fourth
 derivative as L L, eqs. 11-13), mirror particles at free and wall sides and the
 wall term in the first particle layer (``boundaries``, eq. 24), and the
-semi-implicit resolvent by lattice-preconditioned GMRES or sparse LU
+semi-implicit resolvent by lattice-preconditioned CG (in the particle-volume inner
+product), GMRES or sparse LU
 (``resolvent``). The scheme's Lmu and Lc are both L.
 
 Fields reach the sample grid by Shepard interpolation with a quintic of support
@@ -59,10 +60,15 @@ def lap_bound(scene) -> float:
     return _computed_bound(assemble(scene))
 
 
+SOLVERS = {"auto": "cg", "cg": "cg", "krylov": "gmres", "lu": "lu"}  # sph.solver -> resolvent
+
+
 def make_resolvent(asm: Assembly, solver: str):
-    if solver == "lu":
+    if solver not in SOLVERS:
+        raise ValueError(f"sph.solver = {solver!r}: allowed is one of {', '.join(map(repr, SOLVERS))}")
+    if SOLVERS[solver] == "lu":
         return LUResolvent(asm.laplacian, asm.volume)
-    return KrylovResolvent(asm.laplacian, asm.volume, asm.kernel, asm.particles)
+    return KrylovResolvent(asm.laplacian, asm.volume, asm.kernel, asm.particles, method=SOLVERS[solver])
 
 
 def discretize(scene) -> Discretization:
@@ -118,5 +124,5 @@ METHOD = Method(
     lap_bound=lap_bound,
     discretize=discretize,
     description="SPH (seed paper): Brookshaw Laplacian, nested biharmonic, mirror particles, "
-                "lattice-preconditioned GMRES",
+                "lattice-preconditioned CG",
 )

@@ -1,8 +1,8 @@
 """The semi-implicit resolvent of the SPH engine: x with (I - a L + b L^2) x = r (docs/methods.md, resolvent).
 
-``krylov`` (the default): GMRES (scipy) preconditioned by the same operator on the
-undisturbed lattice. On the cell-centred lattice of spacing L0 the Brookshaw
-operator is translation invariant, so e^{i k.x} is an eigenvector of -L with the
+``cg`` (the default, what ``auto`` means) and ``krylov`` are Krylov methods preconditioned by
+the same operator on the undisturbed lattice. On the cell-centred lattice of spacing L0 the
+Brookshaw operator is translation invariant, so e^{i k.x} is an eigenvector of -L with the
 lattice symbol
 
     lambda(k) = -sum_o L0^2 2 F(|o|) (1 - cos k.o)  >= 0,
@@ -14,11 +14,17 @@ FFTW REDFT10, and DCT-III back, REDFT01), because the even extension the mirrors
 impose is that cosine itself. The preconditioner is then the diagonal
 1 + a lambda + b lambda^2: a new dt costs one division, nothing is refactorised.
 On the undisturbed lattice it is the exact inverse (checked once at set-up), and
-a solve is one forward and one backward transform, no iteration; with disorder
-GMRES starts from the preconditioned right-hand side. The exact solution
-has sum_i V_i x_i = sum_i V_i r_i (L has zero V-weighted column sums), and the
-Krylov solution is corrected by the constant that restores it, so that the
-solver's residual does not leak mass.
+a solve is one forward and one backward transform, no iteration.
+
+With disorder, ``cg`` runs conjugate gradients in the V inner product <u, v>_V = sum_i V_i u_i v_i.
+V L is symmetric (V_i L_ij = -2 V_i V_j F_ij, mirrors included: ``boundaries``) and -V L is
+positive semi-definite (a weighted graph Laplacian), so for a, b >= 0 the resolvent is
+V-self-adjoint and V-positive definite. The lattice inverse P0 is symmetric in the plain inner
+product; applied as V^-1/2 P0 V^1/2 it is V-self-adjoint, which CG needs. ``krylov`` is
+GMRES(60) (scipy) with P0 as it stands, the former default. Both start from the
+preconditioned right-hand side and stop at a relative residual of 1e-10. The exact solution
+has sum_i V_i x_i = sum_i V_i r_i (L has zero V-weighted column sums), and the Krylov solution
+is corrected by the constant that restores it, so that the solver's residual does not leak mass.
 
 ``lu``: scipy's sparse LU of the assembled matrix, cached per (a, b): the
 reference in tests and a choice for small problems.
@@ -42,6 +48,7 @@ RESTART = 60
 MAX_CYCLES = 20
 LU_CACHE = 6        # factorisations kept (the scheme alternates a few step sizes)
 SYMBOL_CACHE = 16   # preconditioner diagonals kept, one per (a, b)
+KRYLOV_METHODS = ("cg", "gmres")
 EXACT = 1e-12  # relative difference below which L is taken to be the lattice operator
 
 
@@ -65,14 +72,19 @@ def lattice_symbol(kernel: Kernel, spacing: float, kx: np.ndarray, ky: np.ndarra
 
 
 class KrylovResolvent:
-    """GMRES on (I - a L + b L^2), preconditioned by the lattice operator's exact inverse (see module doc)."""
+    """CG in the V inner product (``method="cg"``) or GMRES (``"gmres"``) on (I - a L + b L^2),
+    preconditioned by the lattice operator's exact inverse (see module doc)."""
 
     def __init__(self, L, volume, kernel: Kernel, particles, rtol: float = RTOL, max_cycles: int = MAX_CYCLES,
-                 threads: int = 1):
+                 threads: int = 1, method: str = "gmres"):
+        if method not in KRYLOV_METHODS:
+            raise ValueError(f"Krylov method {method!r}: allowed is one of {', '.join(KRYLOV_METHODS)}")
         self.L = L
         self.V = volume
+        self.method = method
         self.rtol = rtol
         self.max_cycles = max_cycles
+        self._v_scaled = volume / volume.mean()
         shape = particles.shape
         self.transform = CellTransform(shape, particles.periodic, threads)
         kx, ky = wavenumbers(shape, particles.size, particles.periodic)
@@ -81,8 +93,8 @@ class KrylovResolvent:
         n = particles.n
         self._shape = (n, n)
         self.exact = self._is_lattice_operator()
-        self.stats = {"solver": "krylov", "solves": 0, "iterations": 0, "iterations_max": 0,
-                      "preconditioner_exact": self.exact}
+        self.stats = {"solver": "cg" if method == "cg" else "krylov", "solves": 0, "iterations": 0,
+                      "iterations_max": 0, "preconditioner_exact": self.exact}
 
     def _is_lattice_operator(self) -> bool:
         """True if L is the lattice operator (undisturbed particles): then the preconditioner is the inverse.
@@ -107,20 +119,61 @@ class KrylovResolvent:
     def precondition(self, a, b, r):
         return self.transform.apply(r, self._inverse_symbol(a, b))
 
+    def precondition_v(self, a, b, r):
+        """P0 (V r) / mean(V): the lattice inverse made self-adjoint in the V inner product.
+
+        A x = r is V A x = V r with V A symmetric, and V A is V0 A0 on the lattice (V0 = mean V), so
+        (V0 A0)^-1 V r is the natural preconditioned residual; V^-1/2 P0 V^1/2, also V-self-adjoint,
+        took more iterations (docs/methods.md, resolvent).
+        """
+        return self.transform.apply(self._v_scaled * r, self._inverse_symbol(a, b))
+
     def apply(self, a, b, x):
         Lx = self.L @ x
         return x - a * Lx + b * (self.L @ Lx)
 
     def __call__(self, a: float, b: float, r: np.ndarray) -> np.ndarray:
         self.stats["solves"] += 1
-        x = self.precondition(a, b, r)
-        if not self.exact:
-            x, its = self._gmres(a, b, r, x)
+        if self.exact:
+            x = self.precondition(a, b, r)
+        else:
+            # CG needs a V-positive operator: 1 + a lambda + b lambda^2 > 0 for every lambda >= 0
+            x, its = self._cg(a, b, r) if self.method == "cg" and a >= 0 and b >= 0 else self._gmres(a, b, r)
             self.stats["iterations"] += its
             self.stats["iterations_max"] = max(self.stats["iterations_max"], its)
         return with_mass(x, self.V, float(self.V @ r))
 
-    def _gmres(self, a, b, r, x0):
+    def _cg(self, a, b, r):
+        """Preconditioned conjugate gradients in the V inner product (Hestenes-Stiefel), from x0 = P r.
+
+        The stopping test is on the V-norm of the recursively updated residual.
+        """
+        V = self.V
+        x = self.precondition_v(a, b, r)
+        res = r - self.apply(a, b, x)
+        goal = self.rtol * math.sqrt(float(V @ (r * r)))
+        limit = RESTART * self.max_cycles
+        its = 0
+        z = self.precondition_v(a, b, res)
+        p = z
+        rho = float(V @ (res * z))
+        while math.sqrt(float(V @ (res * res))) > goal:
+            if its == limit:
+                self._fail("CG", its, a, b, r, x)
+            q = self.apply(a, b, p)
+            curvature = float(V @ (p * q))
+            if not curvature > 0:
+                self._fail("CG", its, a, b, r, x)
+            alpha = rho / curvature
+            x = x + alpha * p
+            res = res - alpha * q
+            its += 1
+            z = self.precondition_v(a, b, res)
+            rho, rho_old = float(V @ (res * z)), rho
+            p = z + (rho / rho_old) * p
+        return x, its
+
+    def _gmres(self, a, b, r):
         A = spla.LinearOperator(self._shape, matvec=lambda v: self.apply(a, b, v), dtype=float)
         M = spla.LinearOperator(self._shape, matvec=lambda v: self.precondition(a, b, v), dtype=float)
         count = [0]
@@ -128,15 +181,18 @@ class KrylovResolvent:
         def inner(_):
             count[0] += 1
 
-        x, info = spla.gmres(A, r, x0=x0, rtol=self.rtol, atol=0.0, restart=RESTART, maxiter=self.max_cycles,
-                             M=M, callback=inner, callback_type="pr_norm")
+        x, info = spla.gmres(A, r, x0=self.precondition(a, b, r), rtol=self.rtol, atol=0.0, restart=RESTART,
+                             maxiter=self.max_cycles, M=M, callback=inner, callback_type="pr_norm")
         if info != 0:
-            res = float(np.linalg.norm(r - self.apply(a, b, x)))
-            raise RuntimeError(
-                f"sph: GMRES did not reach the relative residual {self.rtol:g} in {count[0]} iterations "
-                f"(a = dt M S = {a:.4g}, b = dt M kappa = {b:.4g}; reached {res / np.linalg.norm(r):.3g}); "
-                f"the particle disorder may be too large for the lattice preconditioner: use sph.solver = 'lu'")
+            self._fail("GMRES", count[0], a, b, r, x)
         return x, count[0]
+
+    def _fail(self, name, its, a, b, r, x):
+        res = float(np.linalg.norm(r - self.apply(a, b, x)))
+        raise RuntimeError(
+            f"sph: {name} did not reach the relative residual {self.rtol:g} in {its} iterations "
+            f"(a = dt M S = {a:.4g}, b = dt M kappa = {b:.4g}; reached {res / np.linalg.norm(r):.3g}); "
+            f"the particle disorder may be too large for the lattice preconditioner: use sph.solver = 'lu'")
 
 
 class LUResolvent:

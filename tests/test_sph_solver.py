@@ -166,3 +166,17 @@ def test_cg_iterations_per_solve_stay_at_the_measured_counts(d):
     assert max(got["cg"]) <= CG_ITERATIONS[d]
     # CG minimises the error in the energy norm of the symmetric problem: never behind GMRES by more than one
     assert all(c <= g + 1 for c, g in zip(got["cg"], got["gmres"])), got
+
+
+@pytest.mark.parametrize("boundary", sorted(BOUNDARIES))
+def test_cg_preconditioner_is_self_adjoint_and_positive_in_the_v_inner_product(boundary):
+    # CG's short recurrence holds only for a V-self-adjoint preconditioner; the volumes vary by
+    # +-14 % at d = 0.25, so the plain lattice inverse is off by that much
+    asm = _scene_assembly(boundary, 0.25)
+    cg = KrylovResolvent(asm.laplacian, asm.volume, QUINTIC, asm.particles, method="cg")
+    V = asm.volume
+    u, v = np.random.default_rng(4).standard_normal((2, asm.particles.n))
+    for a, b in STEPS:
+        Pu, Pv = cg.precondition_v(a, b, u), cg.precondition_v(a, b, v)
+        assert abs(V @ (u * Pv) - V @ (Pu * v)) <= 1e-13 * np.sqrt((V @ (u * Pu)) * (V @ (v * Pv)))
+        assert V @ (u * Pu) > 0

@@ -6,8 +6,11 @@
   (``common.explicit_ratio``: both time loops over the same short span, side by side).
 - Assembly time, memory and time per step against particle count (64^2 to 1024^2)
   are in ``bench_cost``, side by side with the grid methods.
-- GMRES iterations per solve against disorder on 100^2 particles, for the scheme's
-  (a, b) at small and large dt; the lattice-preconditioned GMRES solve against the
+- The same run at the seed's disorder +-5 %, side by side with it: CPU time, the ratio
+  (target: at most 1.5) and the solver's iterations per solve over the run.
+- CG (the default) and GMRES iterations per solve against disorder (0, 0.05, 0.1, 0.25) on
+  100^2 particles, for the scheme's (a, b) at small and large dt, against the targets
+  (at most 3 at +-5 %, 6 at +-25 %, for dt >= 1); the lattice-preconditioned solves against the
   sparse LU (factorisation once per dt, then a solve).
 - One application of the engine's Laplacian (``lap_mu``) against a plain scipy CSR
   product with the same matrix, and the biharmonic as L (L v) against the formed L^2.
@@ -20,7 +23,7 @@ import time
 
 import numpy as np
 
-from bench.common import EXPLICIT_SPAN, explicit_ratio, paper, run_rows, timed, tolerance_check
+from bench.common import EXPLICIT_SPAN, cpu_time, explicit_ratio, paper, run_rows, timed, tolerance_check
 from sphch import sph
 from sphch.sph import kernels, operators, particles
 from sphch.sph.resolvent import KrylovResolvent, LUResolvent
@@ -48,9 +51,35 @@ def _paper_periodic() -> list[dict]:
     rows = run_rows(G, summary, wall, "paper_periodic t=30000")
     rows.append({"group": G, "name": "paper_periodic t=30000: under the 60 s target", "value": float(wall < 60),
                  "unit": "bool", "note": f"{wall:.1f} s on this machine"})
+    rows += _disorder_side_by_side(sc)
     rows += explicit_ratio(sc, "sph", EXPLICIT_SPAN)
     rows += tolerance_check(sc, "sph", summary)
     return rows
+
+
+RATIO_TARGET = 1.5  # issue 11: the paper run at +-5 % within 1.5x the lattice run's time
+ITERATION_TARGETS = {0.05: 3, 0.25: 6}  # issue 11: iterations per solve, dt >= 1
+
+
+def _disorder_side_by_side(sc) -> list[dict]:
+    """The paper run at +-5 % disorder right after the lattice run, in one process: CPU time ratio."""
+    lattice_cpu = cpu_time(sc, "sph")
+    dis = sc.with_overrides({"sph.disorder": 0.05})
+    summary, wall = timed(dis, "sph")
+    cpu = cpu_time(dis, "sph")
+    st = summary["solver_stats"]
+    per_solve = st.get("iterations", 0) / max(st.get("solves", 1), 1)
+    ratio = cpu / lattice_cpu
+    return [
+        {"group": G, "name": "paper_periodic t=30000, disorder 0.05: CPU time", "value": cpu, "unit": "s CPU",
+         "note": f"wall {wall:.1f} s; status {summary['status']}, {summary['steps']} steps; solver {st.get('solver')}: "
+                 f"{st.get('solves', 0)} solves, {per_solve:.2f} iterations per solve, at most "
+                 f"{st.get('iterations_max', 0)}"},
+        {"group": G, "name": "paper_periodic t=30000: CPU time, disorder 0.05 / lattice", "value": ratio, "unit": "x",
+         "note": f"lattice {lattice_cpu:.1f} s CPU; target at most {RATIO_TARGET:g}"},
+        {"group": G, "name": f"paper_periodic: disorder 0.05 within {RATIO_TARGET:g}x the lattice time",
+         "value": float(ratio <= RATIO_TARGET), "unit": "bool", "note": f"ratio {ratio:.2f}"},
+    ]
 
 
 def _solvers() -> list[dict]:
@@ -60,13 +89,25 @@ def _solvers() -> list[dict]:
     for d in (0.0, 0.05, 0.1, 0.25):
         p = particles.lattice((100, 100), 1.0, (True, True), d, 1)
         asm = operators.assemble_particles(p, k)
-        kr = KrylovResolvent(asm.laplacian, asm.volume, k, p)
-        for dt in (0.01, 1.0, 100.0):
-            before = kr.stats["iterations"]
-            t, med = _cpu(lambda: kr(dt * S_AUTO, dt * KAPPA, r), 3)
-            its = (kr.stats["iterations"] - before) / 10
-            rows.append({"group": G, "name": f"GMRES solve 100^2, disorder {d:g}, dt = {dt:g}", "value": t * 1e3,
-                         "unit": "ms CPU", "note": f"min, median {med * 1e3:.3g}; {its:.0f} iterations to 1e-10"})
+        worst = {}
+        for method, label in (("cg", "CG"), ("gmres", "GMRES")):
+            kr = KrylovResolvent(asm.laplacian, asm.volume, k, p, method=method)
+            for dt in (0.01, 1.0, 100.0):
+                before = kr.stats["iterations"]
+                t, med = _cpu(lambda: kr(dt * S_AUTO, dt * KAPPA, r), 3)
+                its = (kr.stats["iterations"] - before) / 10
+                if dt >= 1:
+                    worst[label] = max(worst.get(label, 0), its)
+                rows.append({"group": G, "name": f"{label} solve 100^2, disorder {d:g}, dt = {dt:g}",
+                             "value": t * 1e3, "unit": "ms CPU",
+                             "note": f"min, median {med * 1e3:.3g}; {its:.0f} iterations to 1e-10"})
+        target = ITERATION_TARGETS.get(d)
+        rows.append({"group": G, "name": f"iterations per solve 100^2, disorder {d:g}, dt >= 1: CG", "value": worst["CG"],
+                     "unit": "its", "note": f"GMRES {worst['GMRES']:.0f}"
+                                            + (f"; target at most {target}" if target else "")})
+        if target:
+            rows.append({"group": G, "name": f"CG iterations at disorder {d:g} within the target {target}",
+                         "value": float(worst["CG"] <= target), "unit": "bool", "note": f"{worst['CG']:.0f} iterations"})
         if d in (0.0, 0.05):
             lu = LUResolvent(asm.laplacian, asm.volume)
             t0 = time.process_time()

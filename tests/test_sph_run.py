@@ -86,7 +86,7 @@ def test_mass_drift_over_1000_semi_implicit_steps_is_round_off(boundary, d):
     _assert_mass_conserved(_mass_scene(boundary, d, SEMI), 1000)
 
 
-def test_mass_drift_of_gmres_solves_on_disordered_particles_is_round_off():
+def test_mass_drift_of_cg_solves_on_disordered_particles_is_round_off():
     # the fast share of the slow cases above: 200 steps, every boundary kind at once
     _assert_mass_conserved(_mass_scene("mixed", 0.05, dict(SEMI, t_end=10.0)), 200)
 

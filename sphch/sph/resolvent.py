@@ -76,7 +76,7 @@ class KrylovResolvent:
     preconditioned by the lattice operator's exact inverse (see module doc)."""
 
     def __init__(self, L, volume, kernel: Kernel, particles, rtol: float = RTOL, max_cycles: int = MAX_CYCLES,
-                 threads: int = 1, method: str = "gmres"):
+                 threads: int = 1, method: str = "cg"):
         if method not in KRYLOV_METHODS:
             raise ValueError(f"Krylov method {method!r}: allowed is one of {', '.join(KRYLOV_METHODS)}")
         self.L = L
@@ -152,7 +152,7 @@ class KrylovResolvent:
         x = self.precondition_v(a, b, r)
         res = r - self.apply(a, b, x)
         goal = self.rtol * math.sqrt(float(V @ (r * r)))
-        limit = RESTART * self.max_cycles
+        limit = RESTART * self.max_cycles  # GMRES's budget of iterations
         its = 0
         z = self.precondition_v(a, b, res)
         p = z

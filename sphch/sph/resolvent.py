@@ -20,7 +20,7 @@ With disorder, ``cg`` runs conjugate gradients in the V inner product <u, v>_V =
 V L is symmetric (V_i L_ij = -2 V_i V_j F_ij, mirrors included: ``boundaries``) and -V L is
 positive semi-definite (a weighted graph Laplacian), so for a, b >= 0 the resolvent is
 V-self-adjoint and V-positive definite. The lattice inverse P0 is symmetric in the plain inner
-product; applied as V^-1/2 P0 V^1/2 it is V-self-adjoint, which CG needs. ``krylov`` is
+product, so P0 V (applied as P0 (V r) / mean V) is V-self-adjoint, which CG needs. ``krylov`` is
 GMRES(60) (scipy) with P0 as it stands, the former default. Both start from the
 preconditioned right-hand side and stop at a relative residual of 1e-10. The exact solution
 has sum_i V_i x_i = sum_i V_i r_i (L has zero V-weighted column sums), and the Krylov solution

@@ -57,8 +57,8 @@ def _paper_periodic() -> list[dict]:
     return rows
 
 
-RATIO_TARGET = 1.5  # issue 11: the paper run at +-5 % within 1.5x the lattice run's time
-ITERATION_TARGETS = {0.05: 3, 0.25: 6}  # issue 11: iterations per solve, dt >= 1
+RATIO_TARGET = 1.5  # the paper run at +-5 % should take at most 1.5 times the lattice run
+ITERATION_TARGETS = {0.05: 3, 0.25: 6}  # the iterations per solve (dt >= 1) aimed at, by disorder
 
 
 def _disorder_side_by_side(sc) -> list[dict]:

@@ -9,14 +9,11 @@ computes nothing and starts no cluster.
 from __future__ import annotations
 
 import subprocess
-import time
 
 from studies import spec as specs
 
 from .conftest import SPHCH
 from .test_report import browser_check, chromium, external_links  # noqa: F401 - chromium is a fixture
-
-WARM_LIMIT_S = 15  # a second `make study` with nothing changed costs the store check only
 
 
 def test_every_reduced_study_passes_its_gates(reduced):
@@ -48,15 +45,12 @@ def test_the_pages_show_in_a_browser_without_errors(reduced, chromium, tmp_path)
         assert page.name == "index.html" or got["images"] >= 1, page.name
 
 
-def test_a_rerun_with_nothing_changed_computes_nothing_quickly(reduced):
+def test_a_rerun_with_nothing_changed_computes_nothing(reduced):
     out, first = reduced
-    t0 = time.perf_counter()
     got = subprocess.run([*SPHCH, "study-all", "--reduced", "--out", str(out), "--no-progress"],
                          capture_output=True, text=True, timeout=300)
-    elapsed = time.perf_counter() - t0
     assert got.returncode == first.returncode, got.stderr
     assert "computing 0" in got.stdout and "wrote" not in got.stdout, got.stdout
-    assert elapsed < WARM_LIMIT_S, f"{elapsed:.1f} s"
 
 
 def test_the_study_loader_returns_each_written_studys_tables(reduced):

@@ -41,7 +41,12 @@ from .control import ladder_up
 from .model import implicit_inverse
 from .splitting import Splitting
 
-KRYLOV_RTOL = 1e-2     # looser (1e-1), with the former damped update, let the seed's sharp box drive iterates onto c = 1
+# GMRES's relative tolerance for the first update (looser, 1e-1, with the former damped update, let
+# the seed's sharp box drive iterates onto c = 1); later updates are asked for FORCING x the stop over
+# the last update, within [KRYLOV_RTOL_MIN, KRYLOV_RTOL] (``solve``)
+KRYLOV_RTOL = 1e-2
+KRYLOV_RTOL_MIN = 1e-4
+FORCING = 0.1
 KRYLOV_RESTART = 40
 KRYLOV_CYCLES = 5
 MAX_NEWTON = 12
@@ -159,15 +164,23 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
     updates (Hairer & Wanner's test): measured from the second iteration on, and at the first taken
     from the previous step's solve (``contraction``; 1 = unknown, so at least two iterations).
     Returns the solution and the last contraction measured.
+
+    Inexact Newton with a forcing term in the manner of Eisenstat and Walker: the first update is
+    solved to ``KRYLOV_RTOL``, each later one to ``FORCING`` times the stop over the last update's
+    size, so that the linear error stays below the stop the iteration is closing on. A fixed 1e-2
+    held deep quenches above it: on kT = 0.05 the updates cycled at interface nodes for all
+    iterations, where the same systems solved to 1e-8 converge in two. In a bulk phase the
+    residual moves with ln c only by about h M kT |Lmu_ii|, so a small linear error there moves
+    ln c, and with it the chemical potential kT ln c the interface next to it sees, by a lot.
     """
     split = system.split
     W = split.model.disc.weights
     a, h, kh = system.alpha, system.h, system.kappa_h
     c = guess.copy()
     R = system.residual(c)
-    rho, previous = contraction, None
+    rho, previous, rtol = contraction, None, KRYLOV_RTOL
     for it in range(1, MAX_NEWTON + 1):
-        delta = jacobian_solve(split.model, a, h, kh, split.curvature(c, system.theta), -R, counts, KRYLOV_RTOL)
+        delta = jacobian_solve(split.model, a, h, kh, split.curvature(c, system.theta), -R, counts, rtol)
         counts.newton += 1
         delta = with_mass(delta, W, 0.0)
         updated, bent = _update(c, delta, W, split.model.fe.singular)
@@ -183,6 +196,7 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
         if bent <= stop and (size <= stop or (rho < 1.0 and rho * size <= (1.0 - rho) * stop)):
             counts.newton_max = max(counts.newton_max, it)
             return c, (rho if it > 1 else contraction)
+        rtol = min(KRYLOV_RTOL, max(KRYLOV_RTOL_MIN, FORCING * stop / size))
         R = system.residual(c)
         if not np.all(np.isfinite(R)):
             raise NewtonFailure("residual not finite")

@@ -53,12 +53,16 @@ SMOOTH_BOX = "0.01 + 0.98*0.125*(1 + tanh((x - 15)/1.5))*(1 + tanh((35 - x)/1.5)
 
 
 def droplet(angle: float, law: str) -> scenes.Scene:
-    """The smoothed droplet at spacing L0/2 with the given wall, outputs at t = 2500 and 5000."""
+    """The smoothed droplet at spacing L0/2 with the given wall, outputs at t = 5000 and 10000.
+
+    By t = 5000 the angle has settled (fd and fem at 60 degrees, cubic law: 59.99 at t = 2500, then
+    59.614, 59.611, 59.611 at 5000, 10000 and 20000)."""
     raw = copy.deepcopy(scenes.load(SCENES / "paper_droplet.toml").raw)
     raw["initial"] = {"kind": "expression", "expr": SMOOTH_BOX}
     raw["wall"].update(contact_angle=angle, law=law)
     raw["domain"]["spacing"] = 0.5
-    raw["time"]["outputs"] = [2500.0, 5000.0]
+    raw["time"]["t_end"] = 10000.0
+    raw["time"]["outputs"] = [5000.0, 10000.0]
     return scenes.validate(raw)
 
 

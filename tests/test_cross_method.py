@@ -68,7 +68,7 @@ def test_spectral_converges_faster_than_any_power():
 @pytest.mark.parametrize("boundary", ["periodic", "free"])
 @pytest.mark.parametrize("method", ["fd", "fem", "sph"])
 def test_methods_converge_toward_spectral_64(method, boundary):
-    """The issue's full case: 64 x 64, t = 200, spacings 1, 1/2, 1/4 against spectral at 1/4."""
-    errs = errors(method, 64.0, 200.0, 0.125, boundary, [1.0, 0.5, 0.25], 0.25 if method == "sph" else 0.125)
+    """64 x 64, t = 200, spacings 1, 1/2, 1/4 against spectral at 1/4, every method at dt = 0.25."""
+    errs = errors(method, 64.0, 200.0, 0.25, boundary, [1.0, 0.5, 0.25], 0.25)
     print(method, boundary, "max errors", errs, "orders", orders(errs))
     assert orders(errs)[-1] > 1.7

@@ -261,7 +261,7 @@ def test_droplet_reaches_youngs_angle_at_half_spacing(angle, law):
     summary, fields = run.simulate(scene, "fem")
     assert summary["status"] == "ok" and summary["mass_drift"] < 1e-11
     half, end = (contact_angle(c, scene.sample_spacing, scene.periodic, "bottom") for c in fields["c"][1:])
-    assert len(end) == 2 and np.allclose(half, end, atol=1.0)  # settled (P1, 60 deg: 60.06 -> 59.62)
+    assert len(end) == 2 and np.allclose(half, end, atol=0.2)  # settled
     expected = young_angle(scene)
     if law == "cubic":
         assert expected == pytest.approx(angle, abs=1e-9)

@@ -52,6 +52,11 @@ def make_scene(**sections) -> scenes.Scene:
 SMOOTH_BOX = "0.01 + 0.98*0.125*(1 + tanh((x - 15)/1.5))*(1 + tanh((35 - x)/1.5))*(1 + tanh((15 - y)/1.5))"
 
 
+# (contact angle, wall law) of the droplet tests; at 90 degrees both laws' wall energies vanish
+# (cos 90 = 0), so the paper law there would repeat the cubic case
+WALLS = [(60.0, "cubic"), (90.0, "cubic"), (120.0, "cubic"), (60.0, "paper"), (120.0, "paper")]
+
+
 def droplet(angle: float, law: str) -> scenes.Scene:
     """The smoothed droplet at spacing L0/2 with the given wall, outputs at t = 5000 and 10000.
 

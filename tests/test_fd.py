@@ -15,7 +15,7 @@ from sphch.scene import SceneError
 from sphch.thermo import FreeEnergy, WallLaw
 from sphch.wetting import contact_angle
 
-from .conftest import droplet, make_scene, mode_rate, young_angle
+from .conftest import WALLS, droplet, make_scene, mode_rate, young_angle
 
 MIXED = {"left": "periodic", "right": "periodic", "bottom": "wall", "top": "free"}
 CORNERS = {"left": "wall", "right": "free", "bottom": "wall", "top": "wall"}
@@ -194,8 +194,7 @@ def test_pypde_keys_are_validated():
 # -- slow: wetting, the seed's periodic run, py-pde's compiled backend, convergence ------------
 
 @pytest.mark.slow
-@pytest.mark.parametrize("law", ["cubic", "paper"])
-@pytest.mark.parametrize("angle", [60.0, 90.0, 120.0])
+@pytest.mark.parametrize("angle, law", WALLS)
 def test_droplet_reaches_youngs_angle_at_half_spacing(angle, law):
     """Cubic law: Young's angle is the prescribed one, required within 3 degrees.
     Paper law (seed eq. 25): its wall energy difference (gamma/6) cos(alpha) is far below

@@ -21,7 +21,7 @@ from sphch import initial, run, schemes
 from sphch.scene import load
 from sphch.thermo import FreeEnergy, WallLaw
 
-from .conftest import SCENES, droplet, make_scene, mode_rate, young_angle
+from .conftest import SCENES, WALLS, droplet, make_scene, mode_rate, young_angle
 
 VARIANTS = [(e, m) for e in ("P1", "Q1") for m in ("lumped", "consistent")]
 BOUNDARIES = {
@@ -249,8 +249,7 @@ def test_run_reports_fem_through_the_cli_entry_point(tmp_path):
 # -- slow: wetting and the seed's runs --------------------------------------------------------
 
 @pytest.mark.slow
-@pytest.mark.parametrize("law", ["cubic", "paper"])
-@pytest.mark.parametrize("angle", [60.0, 90.0, 120.0])
+@pytest.mark.parametrize("angle, law", WALLS)
 def test_droplet_reaches_youngs_angle_at_half_spacing(angle, law):
     """Cubic law: the prescribed angle within 3 degrees. Paper law (seed eq. 25): its
     wall energy difference (gamma/6) cos(alpha) is far below sigma cos(alpha), so the droplet

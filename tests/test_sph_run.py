@@ -16,7 +16,7 @@ from sphch.cli import main as cli_main
 from sphch.grid import centres
 from sphch.scene import load
 from sphch.thermo import FreeEnergy, WallLaw
-from tests.conftest import SCENES, make_scene, mode_rate
+from tests.conftest import SCENES, WALLS, make_scene, mode_rate
 
 FE = FreeEnergy("regular_solution", kappa=2.0, M=1.0)
 
@@ -252,8 +252,7 @@ def test_paper_free_surface_ends_in_an_equilibrium_that_free_surfaces_admit():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("law", ["cubic", "paper"])
-@pytest.mark.parametrize("alpha", [60.0, 90.0, 120.0])
+@pytest.mark.parametrize("alpha, law", WALLS)
 def test_paper_droplet_reaches_equilibrium_with_both_wall_laws(law, alpha):
     sc = load(SCENES / "paper_droplet.toml", {"wall.contact_angle": alpha, "wall.law": law})
     _, fields = _run(sc)

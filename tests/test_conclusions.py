@@ -159,7 +159,7 @@ def test_several_drops_at_the_end_are_a_run_not_finished_not_a_shape():
 def ladder_run(method, spacing, tol, wall, group="ladder"):
     r = fake_run(method, scene="paper_periodic", **{"domain.spacing": spacing, "time.tolerance": tol})
     r.labels["group"] = group
-    r.summary["wall_time_s"] = wall
+    r.summary["cpu_time_s"] = wall
     return r
 
 
@@ -178,16 +178,32 @@ def test_work_precision_names_the_cheapest_method_at_the_error_every_method_reac
     assert len(got) == 1 and got[0].scene == "paper_periodic"
     assert got[0].text.startswith("T, field error against spectral spacing=0.5 tolerance=1e-05: most accurate for "
                                   "the cost fd from 0.5 s, then spectral from 1 s, then fd from 2 s, then spectral "
-                                  "from 3 s (the runs no other run beats on both wall time and error: fd 0.5 s, "
+                                  "from 3 s (the runs no other run beats on both CPU time and error: fd 0.5 s, "
                                   "spacing=1.0 tolerance=0.001, error 0.2; spectral 1 s,")
     # the error every method reaches is sph's best, 0.08: spectral meets it at 1 s, fd at 2 s, sph at 10 s
     assert got[0].text.endswith("To reach 0.08, the smallest error every line reaches, spectral is the cheapest, "
                                 "2 times cheaper than fd; the cheapest run of each there: spectral 1 s (spacing=1.0 "
                                 "tolerance=0.001); fd 2 s (spacing=0.5 tolerance=0.0001); sph 10 s (spacing=0.5 "
                                 "tolerance=0.0001).")
-    assert got[0].figure == "T: field error against wall time"
+    assert got[0].figure == "T: field error against CPU time"
     errors[ladder[-2].task.key] = math.nan  # sph's better run lost: its best is now 0.3
     assert "To reach 0.3, " in work_precision.cheapest(ladder, [ref], "T", errors)[0].text
+
+
+def test_work_precision_interpolates_the_cheapest_line_to_the_common_error():
+    from studies.analyses import work_precision
+
+    # fd's runs at errors 0.1 and 0.001 bracket fd-pypde's 0.01; a straight line in log-log through
+    # (0.1, 1 s) and (0.001, 100 s) costs sqrt(1 x 100) = 10 s there: 20 times less than 200 s, where the
+    # cheapest fd run that meets 0.01 (100 s) is only 2 times cheaper
+    points = {("fd", 1e-2): (0.1, 1.0), ("fd", 1e-4): (0.001, 100.0), ("fd-pypde", 1e-4): (0.01, 200.0)}
+    ladder = [ladder_run(m, 1.0, tol, w) for (m, tol), (_, w) in points.items()]
+    errors = {r.task.key: e for r, (e, _) in zip(ladder, points.values())}
+    got = work_precision.cheapest(ladder, [ladder_run("fd", 1.0, 1e-5, 300.0, group="reference")], "T", errors)
+    assert "To reach 0.01, the smallest error every line reaches, fd is the cheapest, 2 times cheaper than " \
+           "fd-pypde" in got[0].text
+    assert got[0].text.endswith("Interpolated between its runs (log-log) to exactly that error, fd needs 10 s, "
+                                "20 times less than fd-pypde.")
 
 
 def stability_run(method, scheme, spacing, status="ok", group="limit", **summary):

@@ -1,5 +1,8 @@
 """Work against precision: the error in Omega(t) and in the field against a converged reference,
-against wall time, for method x resolution x time-step ladder (and scheme against scheme).
+against CPU time, for method x resolution x time-step ladder (and scheme against scheme).
+
+Cost is the CPU time of the run's process (``cpu_time_s``, set-up included): on a shared machine,
+and with several runs side by side, wall time measures the neighbours too.
 
 The spec pairs ladder groups with a reference group (``pairs``); a ladder run is compared
 with the reference run of its own method if the reference group has one, else with the
@@ -36,7 +39,7 @@ OPTIONS = {
     "t_from": Key((int, float), 0.0, "errors are measured at outputs from this time on", in_range(0, None)),
     "time_error": time_error.OPTION,
 }
-LADDER_KEYS = ("time.tolerance", "time.dt")
+LADDER_KEYS = ("time.tolerance", "time.dt", "fd.pypde_tolerance")
 RESOLUTION_KEYS = ("domain.spacing",)  # a competitor's own ladder too: the conclusion picks its best point
 # a relative field error of 1 is as far from the reference as the field's own spread: such a run has not
 # followed the dynamics at all, so being the cheapest of those says nothing about accuracy
@@ -107,7 +110,7 @@ def time_dominated(ladder, rows, title: str) -> list[Conclusion]:
                        "their field error not below a third of it), so their error is the time scheme's, not "
                        "their method's: " + "; ".join(f"{label(r, group=True)} error {q['value']:.2g}, time error "
                                                       f"{q['time_error']:.2g}" for r, q in hit) + ".",
-                       f"{title}: field error against wall time", ("field_error",))]
+                       f"{title}: field error against CPU time", ("field_error",))]
 
 
 def _reference(run, refs):
@@ -116,7 +119,7 @@ def _reference(run, refs):
 
 
 def cheapest(ladder, refs, title: str, errors: dict, group: bool = False, dominated=frozenset()) -> list[Conclusion]:
-    """Which competitor reaches a common field error at the least wall time, one sentence per reference run.
+    """Which competitor reaches a common field error at the least CPU time, one sentence per reference run.
 
     A competitor is a line of the figure with its spacings merged (a method, or a scheme); the target is
     the smallest field error every competitor reaches, so each has a run that meets it and the costs
@@ -135,14 +138,14 @@ def cheapest(ladder, refs, title: str, errors: dict, group: bool = False, domina
     for ref, mine in by_ref.values():
         points = {}
         for r in mine:
-            wall = r.summary.get("wall_time_s", math.nan) if r.has_data else math.nan
+            cost = _cost(r)
             points.setdefault(label(r, omit=LADDER_KEYS + RESOLUTION_KEYS, group=group), []).append(
-                (errors[r.task.key], wall, r))
+                (errors[r.task.key], cost, r))
         have = {k: [p for p in v if say.finite(p[0]) and say.finite(p[1])] for k, v in points.items()}
         missing = [k for k, v in have.items() if not v]
         have = {k: v for k, v in have.items() if v}
         against = f"against {label(ref)}" if ref is not None else "without a reference run"
-        figure = f"{title}: field error against wall time"
+        figure = f"{title}: field error against CPU time"
         # rated on the index only where methods compete: a ladder of one method's schemes answers another question
         scene = say.scene_of(mine) if len({r.method for r in mine}) > 1 else ""
         if not have:
@@ -157,7 +160,7 @@ def cheapest(ladder, refs, title: str, errors: dict, group: bool = False, domina
         if front:
             segments = [p for i, p in enumerate(front) if i == 0 or p[0] != front[i - 1][0]]
             text += ("most accurate for the cost " + ", then ".join(f"{k} from {w:.3g} s" for k, _, w, _ in segments)
-                     + " (the runs no other run beats on both wall time and error: "
+                     + " (the runs no other run beats on both CPU time and error: "
                      + "; ".join(f"{k} {w:.3g} s, {_where(r)}, error {e:.2g}{tag(r)}" for k, e, w, r in front) + ").")
         else:
             text += f"no run comes within an error of {USEFUL:g}."
@@ -166,14 +169,33 @@ def cheapest(ladder, refs, title: str, errors: dict, group: bool = False, domina
             text += (f" To reach {target:.2g}, the smallest error every line reaches, {first} is the cheapest, "
                      f"{w1 / w0:.2g} times cheaper than {second}; the cheapest run of each there: "
                      + "; ".join(f"{k} {w:.3g} s ({_where(r)}){tag(r)}" for k, (e, w, r) in ranked) + ".")
+            w_at = _cost_at(have[first], target)
+            if say.finite(w_at) and w_at < w0:
+                text += (f" Interpolated between its runs (log-log) to exactly that error, {first} needs "
+                         f"{w_at:.3g} s, {w1 / w_at:.2g} times less than {second}.")
         if missing:
             text += " Not measured for " + say.prose(missing) + "."
         out.append(Conclusion(text, figure, ("field_error",), scene=scene))
     return out
 
 
+def _cost(run) -> float:
+    return run.summary.get("cpu_time_s", math.nan) if run.has_data else math.nan
+
+
+def _cost_at(points, target: float) -> float:
+    """The cost at exactly the error ``target``, interpolated in log-log between the two runs of a line
+    that bracket it (of its runs no other of them beats on both); NaN when none do."""
+    front = [(e, w) for _, e, w, _ in _front([(None, *p) for p in points])]
+    for (e_hi, w_lo), (e_lo, w_hi) in zip(front, front[1:]):
+        if e_lo <= target <= e_hi and e_lo > 0 and e_hi > e_lo:
+            f = math.log(e_hi / target) / math.log(e_hi / e_lo)
+            return w_lo * (w_hi / w_lo) ** f
+    return math.nan
+
+
 def _front(points):
-    """The (line, error, wall, run) no other point beats on both wall time and error, cheapest first."""
+    """The (line, error, cost, run) no other point beats on both CPU time and error, cheapest first."""
     out, best = [], math.inf
     for p in sorted(points, key=lambda p: (p[2], p[1])):
         if p[1] < best:
@@ -202,20 +224,20 @@ def _pair_section(results, ladder, refs, title_, ref_name, t_from, rows, errors,
         both = [r] + ([ref] if ref is not None else [])
         fe_t = distance_time_error(results, both, fe, lambda a, b: field_error(a, b, t_from))
         oe_t = distance_time_error(results, both, oe, lambda a, b: omega_error(a, b, t_from))
-        wall = r.summary.get("wall_time_s", math.nan) if r.has_data else math.nan
+        cost = _cost(r)
         note = why or ("" if r.ok else r.status_text())
         errors[r.task.key] = fe
         if fe_t.get("time_verdict") == time_error.DOMINATED:
             dominated.add(r.task.key)
         rows.append(row("field_error", fe, r, note=note, pending=pending or r.pending, **fe_t))
         rows.append(row("omega_error", oe, r, note=note, pending=pending or r.pending, **oe_t))
-        table.append({"run": label(r, group=True), "reference": label(ref) if ref else "—", "wall_time_s": wall,
+        table.append({"run": label(r, group=True), "reference": label(ref) if ref else "—", "cpu_time_s": cost,
                       "steps": r.summary.get("steps"), "field error": fe,
                       "field time error": fe_t.get("time_error", math.nan),
                       "field verdict": fe_t.get("time_verdict", ""), "Omega error": oe,
                       "Omega time error": oe_t.get("time_error", math.nan),
                       "Omega verdict": oe_t.get("time_verdict", ""), "status": r.status_text()})
-        lines.setdefault(_line(r), []).append((wall, fe, oe, fe_t.get("time_error", math.nan),
+        lines.setdefault(_line(r), []).append((cost, fe, oe, fe_t.get("time_error", math.nan),
                                                oe_t.get("time_error", math.nan)))
     figs = []
     timed = any(math.isfinite(p[3]) for pts in lines.values() for p in pts)
@@ -227,8 +249,8 @@ def _pair_section(results, ladder, refs, title_, ref_name, t_from, rows, errors,
             if timed:
                 s["yerr"] = [p[k + 2] for p in pts]
             ser.append(s)
-        figs.append(Figure(f"{title_}: {title} against wall time", figures.line_plot(
-            ser, xlabel="wall time (s)", ylabel=f"relative {title}", logx=True, logy=True,
+        figs.append(Figure(f"{title_}: {title} against CPU time", figures.line_plot(
+            ser, xlabel="CPU time (s)", ylabel=f"relative {title}", logx=True, logy=True,
             notes=status_notes(ladder)), pd.DataFrame(table),
             "Error bars: the time error of each point (its runs against their tight reruns)." if timed else ""))
     refs_text = ", ".join(f"{label(x)} ({x.status_text()})" for x in refs) or "none"

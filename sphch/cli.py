@@ -13,7 +13,7 @@ import sys
 from importlib.metadata import entry_points
 from pathlib import Path
 
-from . import scene as scenes
+from . import observables, scene as scenes
 from .methods import MethodError, available
 from .run import check_request, explicit_limit, read_summary, simulate, write_result
 from .thermo import FreeEnergy, summary as thermo_summary
@@ -89,7 +89,7 @@ def cmd_run(args) -> int:
     print(f"  steps {summary['steps']} (rejected {summary['rejected_steps']}), wall time "
           f"{summary['wall_time_s']:.2f} s, mass drift {summary['mass_drift']:.2e}, "
           f"energy increases {summary['energy_increases']}")
-    for key in ("exponent_canny", "exponent_contour"):
+    for key in observables.FITS:
         fit = summary.get(key)  # measured only where the scene coarsens (sphch.observables)
         if fit and not math.isnan(fit["exponent"]):
             print(f"  {key}: {fit['exponent']:.4f}  95% CI [{fit['ci_low']:.4f}, {fit['ci_high']:.4f}] "

@@ -2,7 +2,7 @@
 
 ``c`` over (time, y, x) with the output times and the cell centres as coordinates; the
 per-output scalars of the summary (energy, mass, c_min, c_max, omega_canny, omega_contour,
-and contact_angle_SIDE for each wall side) as variables on ``time``; the summary's other
+length_sk, and contact_angle_SIDE for each wall side) as variables on ``time``; the summary's other
 scalars as attributes, a table's entries flattened to ``table.key`` (``exponent_canny.exponent``),
 and the resolved scene as TOML text in ``attrs["scene"]``.
 """
@@ -18,7 +18,7 @@ import xarray as xr
 from .run import read_result
 from .scene import to_toml
 
-SERIES = ("energy", "mass", "c_min", "c_max", "omega_canny", "omega_contour")
+SERIES = ("energy", "mass", "c_min", "c_max", "omega_canny", "omega_contour", "length_sk")
 SCALARS = (str, int, float, bool)
 
 

@@ -7,7 +7,9 @@
 - ``relative_l2``: the L2 distance of two fields on one grid, relative to the reference's
   deviation from its mean;
 - ``power_law``: exponent of Omega ~ t^p over a window, with a 95 % interval
-  (theory: p = -1/3, Lifshitz-Slyozov, seed eq. 26).
+  (theory: p = -1/3, Lifshitz-Slyozov, seed eq. 26);
+- ``structure_length``: the length scale 2 pi / k_1 of the circularly averaged structure
+  factor S(k), k_1 its first moment (theory: ~ t^(1/3)).
 Periodic axes are handled by wrapping the field before edge detection or
 contouring, so an interface crossing the seam is measured once, whole.
 """
@@ -95,6 +97,42 @@ def power_law(times, values, window: tuple[float, float], confidence: float = 0.
         half = stats.t.ppf(0.5 + confidence / 2, n - 2) * fit.stderr
         out.update(stderr=float(fit.stderr), ci_low=float(fit.slope - half), ci_high=float(fit.slope + half))
     return out
+
+
+def structure_length(field: np.ndarray, spacing: float, periodic: tuple[bool, bool]) -> float:
+    """l = 2 pi / k_1 with k_1 = sum_k k S(k) / sum_k S(k), S(k) = |c^(k)|^2 averaged over the shell of
+    wavenumbers |k| in [k - dk/2, k + dk/2), dk = 2 pi / L (the longest side), k > 0, up to the
+    shortest side's Nyquist wavenumber (shells beyond it are incomplete).
+
+    The mean is left out (k = 0). A non-periodic axis is reflected evenly before the transform, which
+    continues the field with no jump (the no-flux condition's own extension), so the box edge adds no
+    spurious short waves; its length then counts twice. NaN for a uniform field (no k_1)."""
+    f = np.asarray(field, dtype=float)
+    for axis, p in ((0, periodic[1]), (1, periodic[0])):
+        if not p:
+            f = np.concatenate([f, np.flip(f, axis=axis)], axis=axis)
+    ny, nx = f.shape
+    power = np.abs(np.fft.rfft2(f - f.mean())) ** 2
+    ky = 2 * np.pi * np.fft.fftfreq(ny, d=spacing)
+    kx = 2 * np.pi * np.fft.rfftfreq(nx, d=spacing)
+    k = np.hypot(*np.meshgrid(kx, ky))
+    dk = 2 * np.pi / (max(nx, ny) * spacing)
+    shell = np.rint(k / dk).astype(int)
+    top = int(min(nx, ny) // 2 * (2 * np.pi / (min(nx, ny) * spacing)) / dk)
+    keep = (shell >= 1) & (shell <= top)
+    # an rfft stores half the plane: the kx = 0 column (and the Nyquist one for even nx) once, the
+    # others for +kx and -kx; the weights count every mode of the full plane once
+    weight = np.full(power.shape, 2.0)
+    weight[:, 0] = 1.0
+    if nx % 2 == 0:
+        weight[:, -1] = 1.0
+    count = np.bincount(shell[keep], weights=weight[keep], minlength=top + 1)
+    total = np.bincount(shell[keep], weights=(weight * power)[keep], minlength=top + 1)
+    ks = np.arange(top + 1) * dk
+    S = np.divide(total, count, out=np.zeros_like(total), where=count > 0)
+    if not S.sum() > 0:
+        return math.nan
+    return float(2 * np.pi * S.sum() / (ks * S).sum())
 
 
 def interface_shape(field: np.ndarray, spacing: float, periodic: tuple[bool, bool]) -> str:

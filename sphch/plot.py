@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from . import page
+from . import observables, page
 from .dataset import load
 from .scene import SIDES
 
@@ -87,6 +87,11 @@ def figures(ds: xr.Dataset) -> list[page.Figure]:
         page.Figure("Range of c", series_plot([("c_max", t, ds.c_max.values), ("c_min", t, ds.c_min.values)],
                                               "c", logx=True), "The extremes of c over the nodes at each output."),
     ]
+    if np.isfinite(ds.length_sk.values).any():  # measured where the scene coarsens (sphch.observables)
+        out.insert(2, page.Figure("Length scale l(t) of the structure factor", series_plot(
+            [("2 pi / k_1", t, ds.length_sk.values)], "l", logx=True, logy=True),
+            "l = 2 pi / k_1, k_1 the first moment of the circularly averaged structure factor (docs/metrics.md); "
+            "coarsening grows it as t^(1/3)."))
     sides = wall_sides(ds)
     if sides:
         prescribed = _prescribed_angle(ds)
@@ -110,7 +115,7 @@ def facts(ds: xr.Dataset) -> pd.DataFrame:
             ("steps (rejected)", f"{a.get('steps')} ({a.get('rejected_steps')})"),
             ("wall time (s)", a.get("wall_time_s")), ("mass drift", a.get("mass_drift")),
             ("energy increases", a.get("energy_increases"))]
-    for key in ("exponent_canny", "exponent_contour"):
+    for key in observables.FITS:
         p = a.get(f"{key}.exponent", math.nan)
         rows.append((key, "—" if math.isnan(p) else f"{p:.4f} [{a.get(f'{key}.ci_low'):.4f}, "
                                                      f"{a.get(f'{key}.ci_high'):.4f}]"))

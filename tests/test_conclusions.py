@@ -32,7 +32,7 @@ def fake_run(method, cpu=1.0, status="ok", **labels):
 def epsilon_rows(values: dict, runs) -> list[dict]:
     rows = []
     for r in runs:
-        for q in ("max_epsilon_contour", "max_epsilon_canny", "exponent_contour"):
+        for q in ("max_epsilon_contour", "max_epsilon_canny", "exponent_contour", "exponent_length"):
             rows.append(row(q, values.get((q, r.method), math.nan), None, **r.labels))
     return rows
 
@@ -44,14 +44,25 @@ def test_the_closest_method_its_margin_and_cost_are_the_given_numbers():
     runs = [fake_run("fd", 3.0), fake_run("spectral", 2.0), fake_run("sph", 7.5)]
     vals = {("max_epsilon_contour", "spectral"): 0.0123, ("max_epsilon_contour", "sph"): 0.21,
             ("max_epsilon_canny", "spectral"): 0.05, ("exponent_contour", "fd"): -0.31,
-            ("exponent_contour", "spectral"): -0.35, ("exponent_contour", "sph"): -0.33}
+            ("exponent_contour", "spectral"): -0.35, ("exponent_contour", "sph"): -0.33,
+            ("exponent_length", "fd"): 0.36, ("exponent_length", "spectral"): 0.31}
     got = coarsening._conclusions(runs, OPTS, (1.0, 10.0), (1.0, 10.0), epsilon_rows(vals, runs))
     assert got[0].text == ("Closest to fd over t in [1, 10]: spectral, max epsilon 0.012 by the contour length "
                            "(0.05 by Canny edges), at 2 CPU-s against fd's 3 CPU-s; farthest: sph, max epsilon "
                            "0.21 at 7.5 CPU-s.")
     assert "max_epsilon_contour" in got[0].quantities and got[0].figure.startswith("epsilon(t) against fd")
     assert "from -0.350 (spectral) to -0.310 (fd), mean -0.330 over 3 runs" in got[1].text
-    assert got[2].text.startswith("All 3 computed runs ended ok.")
+    assert got[2].text == ("Growth exponent of the structure factor's length l over t in [1, 10]: from 0.310 "
+                           "(spectral) to 0.360 (fd), mean 0.335 over 2 runs, against 0.333. Not measured for sph.")
+    assert got[3].text.startswith("All 3 computed runs ended ok.")
+
+
+def test_the_local_exponent_of_a_power_law_is_its_exponent_at_the_geometric_mean_times():
+    t = np.array([0.0, 10.0, 40.0, 90.0, 1000.0])
+    v = 3.0 * t ** 0.4
+    v[-1] = 0.0  # an output without a length (none resolved) is left out, with its time
+    tm, p = coarsening.local_exponent(t, v)
+    assert np.allclose(p, 0.4) and np.allclose(tm, [20.0, 60.0])
 
 
 def test_a_missing_number_reads_not_measured_and_a_failure_gives_its_reason():
@@ -60,8 +71,9 @@ def test_a_missing_number_reads_not_measured_and_a_failure_gives_its_reason():
     got = coarsening._conclusions(runs, OPTS, (1.0, 10.0), (1.0, 10.0), epsilon_rows(vals, runs))
     assert got[0].text.endswith("Not measured for sph.")
     assert "Canny edges" in got[0].text and "(not measured by Canny edges)" in got[0].text
-    assert got[1].text == "Coarsening exponent over t in [1, 10]: not measured."
-    assert "1 of 3 runs did not end ok: sph (failed: GMRES did not converge)." in got[2].text
+    assert got[1].text == "Coarsening exponent of the contour length over t in [1, 10]: not measured."
+    assert got[2].text == "Growth exponent of the structure factor's length l over t in [1, 10]: not measured."
+    assert "1 of 3 runs did not end ok: sph (failed: GMRES did not converge)." in got[3].text
     none = coarsening._conclusions([fake_run("spectral")], OPTS, (1.0, 10.0), (1.0, 10.0), [])
     assert "not measured" in none[0].text
     assert say.num(math.nan) == "not measured" and say.num(None) == "not measured" and say.num(0.5) == "0.5"

@@ -59,3 +59,39 @@ def test_shapes_layers_and_disc():
     assert metrics.interface_shape(_disc(50, 8, 25, 25), 1.0, (False, False)) == "disc"
     assert metrics.interface_shape(_disc(50, 12, 0.5, 0.5), 1.0, (False, False)) == "disc"  # quarter disc
     assert metrics.interface_shape(np.full((50, 50), 0.1), 1.0, (False, False)) == "uniform"
+
+
+def _grid(n=64):
+    x = np.arange(n) + 0.5
+    return np.meshgrid(x, x)
+
+
+@pytest.mark.parametrize("mx, my, wavelength", [(4, 0, 16.0), (0, 8, 8.0), (3, 4, 64 / 5)])
+def test_structure_length_of_one_fourier_mode_is_its_wavelength(mx, my, wavelength):
+    X, Y = _grid()
+    f = 0.4 + 0.1 * np.cos(2 * np.pi * (mx * X + my * Y) / 64)
+    assert math.isclose(metrics.structure_length(f, 1.0, (True, True)), wavelength, rel_tol=1e-12)
+    # the spacing scales lengths: the same samples 0.5 apart are a field of half the size
+    assert math.isclose(metrics.structure_length(f, 0.5, (True, True)), wavelength / 2, rel_tol=1e-12)
+
+
+def test_structure_length_averages_each_shell_before_its_first_moment():
+    """Two modes of equal power in shells 4 and 8: each shell's S is its power over the number of lattice
+    modes in the shell, counted here by brute force, so k_1 = (4 S_4 + 8 S_8) / (S_4 + S_8) (2 pi / 64)."""
+    X, Y = _grid()
+    f = 0.5 + 0.1 * np.cos(2 * np.pi * 4 * X / 64) + 0.1 * np.cos(2 * np.pi * 8 * Y / 64)
+    m = np.arange(-32, 32)
+    shells = np.rint(np.hypot(*np.meshgrid(m, m))).astype(int)
+    S4, S8 = 1 / np.sum(shells == 4), 1 / np.sum(shells == 8)
+    k1 = (4 * S4 + 8 * S8) / (S4 + S8) * 2 * np.pi / 64
+    assert math.isclose(metrics.structure_length(f, 1.0, (True, True)), 2 * np.pi / k1, rel_tol=1e-12)
+
+
+def test_structure_length_reflects_a_closed_axis_instead_of_wrapping_it():
+    # cos(pi 3 y / L) on cell centres meets n.grad c = 0 at both ends: reflected, a wave of length 2L/3
+    X, Y = _grid()
+    f = 0.5 + 0.1 * np.cos(np.pi * 3 * Y / 64)
+    assert math.isclose(metrics.structure_length(f, 1.0, (True, False)), 2 * 64 / 3, rel_tol=1e-12)
+    # wrapped instead, its jump at the seam would add short waves and shorten l
+    assert metrics.structure_length(f, 1.0, (True, True)) < 0.9 * 2 * 64 / 3
+    assert math.isnan(metrics.structure_length(np.full((16, 16), 0.3), 1.0, (True, True)))

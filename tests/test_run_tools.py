@@ -117,7 +117,7 @@ def self_contained(html: str) -> bool:
     return not re.search(r'(src|href)=', text) and not re.search(r"https?:|www\.", text)
 
 
-@pytest.mark.parametrize("name,figures", [("fd", 4), ("drop", 5)])
+@pytest.mark.parametrize("name,figures", [("fd", 5), ("drop", 5)])
 def test_plot_writes_a_self_contained_page(runs, name, figures):
     assert cli.main(["plot", str(runs / name)]) == 0
     html = (runs / name / "plot.html").read_text()
@@ -125,6 +125,7 @@ def test_plot_writes_a_self_contained_page(runs, name, figures):
     assert len(pngs) == figures and all(p.startswith(b"\x89PNG") for p in pngs)
     assert self_contained(html)
     assert ("Contact angle" in html) == (name == "drop")
+    assert ("structure factor" in html) == (name == "fd")
     out = runs / "elsewhere.html"
     assert cli.main(["plot", str(runs / name), "--out", str(out)]) == 0 and out.is_file()
 
@@ -192,13 +193,17 @@ def test_the_study_loader_returns_the_parquet_tables(tmp_path):
 
 def test_a_run_takes_the_measurements_its_scene_calls_for(runs):
     noise, drop = summary(runs / "fd"), summary(runs / "drop")
-    # the periodic noise run coarsens: Omega both ways and their exponents, no wall, no free side
+    # the periodic noise run coarsens: Omega both ways, the structure factor's length and their
+    # exponents, no wall, no free side
     assert noise["observables"] == ["interface", "coarsening"]
     assert len(noise["omega_canny"]) == len(noise["times"]) and "exponent_canny" in noise
+    assert len(noise["length_sk"]) == len(noise["times"]) and "exponent_length" in noise
+    assert noise["length_sk"][-1] == pytest.approx(metrics.structure_length(npz(runs / "fd")["c"][-1], 1.0,
+                                                                            (True, True)))
     assert "contact_angle" not in noise and "shape" not in noise
     # the droplet on a wall: the contact angle and the interface, no coarsening fit
     assert drop["observables"] == ["interface", "contact_angle"]
-    assert "omega_canny" not in drop and "exponent_contour" not in drop
+    assert "omega_canny" not in drop and "exponent_contour" not in drop and "length_sk" not in drop
     f = npz(runs / "drop")
     assert drop["omega_contour"][-1] == pytest.approx(metrics.omega_contour(f["c"][-1], 1.0, (True, False)))
     # what is not measured loads as NaN, and plotting the run still works

@@ -1,5 +1,6 @@
 """Spinodal decomposition and coarsening (seed §3.1, Figs. 1-2): snapshots, Omega(t) with its
-power law, and eq. (27)'s epsilon of every method against a reference method, both Omega ways."""
+power law, the structure factor's length l(t) with its power law and local exponent, and eq. (27)'s
+epsilon of every method against a reference method, both Omega ways."""
 
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ OPTIONS = {
 }
 OMEGAS = (("omega_canny", "Canny edges (seed)"), ("omega_contour", "c = 1/2 contour length"))
 QUANTITIES = (*(f"{q}_{w}{s}" for w in ("canny", "contour") for q, s in (("exponent", ""), ("exponent", "_ci"),
-              ("max_epsilon", ""), ("max_epsilon", "_fit"))), *HEALTH)
+              ("max_epsilon", ""), ("max_epsilon", "_fit"))), "exponent_length", "exponent_length_ci", *HEALTH)
 
 
 def build(study, results) -> Page:
@@ -69,6 +70,7 @@ def build(study, results) -> Page:
         "over the fit window, with its 95 % interval; theory (seed eq. 26) is -1/3.",
         figures=tuple(figs), tables=(Table("Fitted exponents", pd.DataFrame(fit_rows)),)))
 
+    sections.append(_length_section(runs, window, -opts["theory"], rows))
     eps_window = tuple(float(v) for v in opts["epsilon_window"]) or window
     sections.append(_epsilon_section(results, opts["reference"], window, eps_window, rows))
     rows += health_rows(runs)
@@ -76,6 +78,50 @@ def build(study, results) -> Page:
                             "count the output intervals over which the discrete energy grew.",
                             tables=(Table("Per run", health_table(runs)),)))
     return Page(tuple(sections), quantities(rows), tuple(_conclusions(runs, opts, window, eps_window, rows)))
+
+
+def local_exponent(t, v) -> tuple[np.ndarray, np.ndarray]:
+    """d ln v / d ln t between successive outputs, at the geometric mean of their times (outputs with
+    t > 0 and v > 0 only): where it is flat, a power law holds, and that is where to fit one."""
+    t, v = np.asarray(t, dtype=float), np.asarray(v, dtype=float)
+    ok = (t > 0) & (v > 0)
+    lt, lv = np.log(t[ok]), np.log(v[ok])
+    return np.exp(0.5 * (lt[1:] + lt[:-1])), np.diff(lv) / np.diff(lt)
+
+
+def _length_section(runs, window, theory, rows) -> Section:
+    ser, local, numbers, fits = [], [], [], []
+    for r in runs:
+        t, ell = series(r, "length_sk")
+        ser.append({"label": label(r), "x": t, "y": ell})
+        tm, p = local_exponent(t, ell)
+        local.append({"label": label(r), "x": tm, "y": p})
+        numbers += [{"run": label(r), "t": a, "length_sk": b} for a, b in zip(t, ell)]
+        fit = metrics.power_law(t, ell, window)
+        rows.append(row("exponent_length", fit["exponent"], r))
+        rows.append(row("exponent_length_ci", (fit["ci_high"] - fit["ci_low"]) / 2, r))
+        fits.append({"run": label(r), "exponent": fit["exponent"], "ci_low": fit["ci_low"],
+                     "ci_high": fit["ci_high"], "points": fit["n_points"], "status": r.status_text()})
+    xs = np.concatenate([s["x"] for s in local]) if local else np.array([])
+    flat = [{"label": f"{theory:.3f}", "x": [xs.min(), xs.max()], "y": [theory, theory], "style": "k--"}] \
+        if xs.size else []
+    figs = (Figure("l(t) = 2 pi / k_1 of the structure factor", figures.line_plot(
+                ser, xlabel="t", ylabel="l", logx=True, logy=True, lines=_theory_line(ser, window, theory),
+                notes=status_notes(runs)), pd.DataFrame(numbers),
+                f"Fit window t in [{window[0]:g}, {window[1]:g}]; dashed: slope {theory:.3f}."),
+            Figure("Local exponent d ln l / d ln t", figures.line_plot(
+                local, xlabel="t", ylabel="d ln l / d ln t", logx=True, lines=flat, notes=status_notes(runs)),
+                pd.DataFrame([{"run": s["label"], "t": a, "local exponent": b}
+                              for s in local for a, b in zip(s["x"], s["y"])]),
+                f"Between successive outputs; dashed: {theory:.3f}."))
+    return Section(
+        "The structure factor's length and its local exponent",
+        "l = 2 pi / k_1, k_1 the first moment of the circularly averaged structure factor S(k) of the sampled "
+        "field (docs/metrics.md), the length scale coarsening studies use; it grows as t^(1/3) where Omega "
+        "falls as t^(-1/3). The local exponent, d ln l / d ln t between successive outputs, shows where a power "
+        "law holds, and so which fit window the data support; the fitted exponent is over the same window as "
+        "Omega's, with its 95 % interval.",
+        figures=figs, tables=(Table("Fitted exponents of l", pd.DataFrame(fits)),))
 
 
 def _conclusions(runs, opts, window, eps_window, rows) -> list[Conclusion]:
@@ -116,21 +162,29 @@ def _conclusions(runs, opts, window, eps_window, rows) -> list[Conclusion]:
                      for k, q in dominated.items()) + ".")
     out.append(Conclusion(text, "epsilon(t) against " + ref + ", " + OMEGAS[1][1],
                           ("max_epsilon_contour", "max_epsilon_canny"), scene=say.scene_of(runs)))
-    exps = {label(r): _value(rows, "exponent_contour", r) for r in runs}
-    have, missing = say.ranked(exps)
-    if have:
-        mean = sum(v for _, v in have) / len(have)
-        text = (f"Coarsening exponent of the contour length over t in [{window[0]:g}, {window[1]:g}]: from "
-                f"{have[0][1]:.3f} ({have[0][0]}) to {have[-1][1]:.3f} ({have[-1][0]}), mean {mean:.3f} over "
-                f"{len(have)} runs, against {opts['theory']:.3f} (Lifshitz-Slyozov).")
-        if missing:
-            text += " Not measured for " + say.prose(missing) + "."
-    else:
-        text = f"Coarsening exponent over t in [{window[0]:g}, {window[1]:g}]: {say.NOT_MEASURED}."
-    out.append(Conclusion(text, "Omega(t), " + OMEGAS[1][1], ("exponent_contour", "exponent_canny")))
+    out.append(_exponents(runs, rows, "exponent_contour", "Coarsening exponent of the contour length", window,
+                          f"{opts['theory']:.3f} (Lifshitz-Slyozov)", "Omega(t), " + OMEGAS[1][1],
+                          ("exponent_contour", "exponent_canny")))
+    out.append(_exponents(runs, rows, "exponent_length", "Growth exponent of the structure factor's length l",
+                          window, f"{-opts['theory']:.3f}", "l(t) = 2 pi / k_1 of the structure factor",
+                          ("exponent_length",)))
     out.append(Conclusion(say.outcome(runs, label) + " " + say.health(runs, label), "Snapshots",
                           ("mass_drift", "energy_increases")))
     return out
+
+
+def _exponents(runs, rows, quantity, what, window, theory, figure, names) -> Conclusion:
+    """The range and mean of one fitted exponent over the runs, against theory."""
+    have, missing = say.ranked({label(r): _value(rows, quantity, r) for r in runs})
+    span = f"{what} over t in [{window[0]:g}, {window[1]:g}]"
+    if not have:
+        return Conclusion(f"{span}: {say.NOT_MEASURED}.", figure, names)
+    mean = sum(v for _, v in have) / len(have)
+    text = (f"{span}: from {have[0][1]:.3f} ({have[0][0]}) to {have[-1][1]:.3f} ({have[-1][0]}), mean {mean:.3f} "
+            f"over {len(have)} runs, against {theory}.")
+    if missing:
+        text += " Not measured for " + say.prose(missing) + "."
+    return Conclusion(text, figure, names)
 
 
 def _row(rows, quantity, run) -> dict:

@@ -8,6 +8,7 @@ import tomllib
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+from matplotlib import ticker
 import numpy as np
 import pandas as pd
 import xarray as xr
@@ -41,6 +42,25 @@ def snapshots(ds: xr.Dataset, label: str = "") -> str:
     return page.png(fig)
 
 
+def short_log_labels(axis, limits) -> None:
+    """Label a log axis that spans less than two decades with plain numbers at 1, 2 and 5 times
+    powers of ten, or at 1-6 and 8 times them below one decade (here and on the study pages).
+
+    matplotlib labels every minor tick of such an axis in scientific notation, and at these figure
+    sizes the labels run into each other."""
+    lo, hi = sorted(limits)
+    if not (lo > 0 and hi / lo < 100):
+        return
+    shown = (1.0, 2.0, 5.0) if hi / lo >= 10 else (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)
+
+    def label(v, _):
+        mantissa = round(v / 10 ** math.floor(math.log10(v) + 1e-9), 6)
+        return f"{v:g}" if mantissa in shown else ""
+
+    axis.set_major_formatter(ticker.FuncFormatter(label))
+    axis.set_minor_formatter(ticker.FuncFormatter(label))
+
+
 def series_plot(lines: list[tuple[str, np.ndarray, np.ndarray]], ylabel: str, *, logx: bool = False,
                 logy: bool = False, hlines: list[tuple[str, float]] = ()) -> str:
     """lines: (label, t, y); points that a log axis cannot show (<= 0, NaN) are left out."""
@@ -56,8 +76,10 @@ def series_plot(lines: list[tuple[str, np.ndarray, np.ndarray]], ylabel: str, *,
         ax.axhline(value, color="k", ls="--", lw=1, label=label)
     if drawn and logx:
         ax.set_xscale("log")
+        short_log_labels(ax.xaxis, ax.get_xlim())
     if drawn and logy:
         ax.set_yscale("log")
+        short_log_labels(ax.yaxis, ax.get_ylim())
     if not drawn:
         ax.text(0.5, 0.5, "nothing to draw on these axes (no positive finite values)", ha="center",
                 va="center", transform=ax.transAxes, fontsize=9)

@@ -17,7 +17,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402 - the backend is chosen first
 import numpy as np  # noqa: E402
-from matplotlib import ticker  # noqa: E402
+
+from sphch.plot import short_log_labels  # noqa: E402
 
 from .results import Run  # noqa: E402
 
@@ -161,23 +162,6 @@ def coinciding(series: list[dict], rtol: float = COINCIDE_RTOL) -> dict[str, str
     return out
 
 
-def _short_log_labels(axis, limits) -> None:
-    """A log axis spanning less than two decades: plain numbers at 1, 2 and 5 times a power of ten.
-
-    matplotlib labels every minor tick of such an axis in scientific notation, and at this figure
-    size the labels run into each other."""
-    lo, hi = sorted(limits)
-    if not (lo > 0 and hi / lo < 100):
-        return
-
-    def label(v, _):
-        mantissa = round(v / 10 ** math.floor(math.log10(v) + 1e-9), 6)
-        return f"{v:g}" if mantissa in (1.0, 2.0, 5.0) else ""
-
-    axis.set_major_formatter(ticker.FuncFormatter(label))
-    axis.set_minor_formatter(ticker.FuncFormatter(label))
-
-
 def line_plot(series: list[dict], *, xlabel: str, ylabel: str, logx=False, logy=False, title: str = "",
               lines: list[dict] = (), notes: list[str] = ()) -> str:
     """series: {label, x, y, [style], [band = (lo, hi)], [yerr = half-widths]}; lines: {label, x, y, style} reference lines; notes: lines of text
@@ -209,10 +193,10 @@ def line_plot(series: list[dict], *, xlabel: str, ylabel: str, logx=False, logy=
         ax.plot(ln["x"], ln["y"], ln.get("style", "k--"), label=ln["label"], lw=1)
     if logx:
         ax.set_xscale("log")
-        _short_log_labels(ax.xaxis, ax.get_xlim())
+        short_log_labels(ax.xaxis, ax.get_xlim())
     if logy:
         ax.set_yscale("log")
-        _short_log_labels(ax.yaxis, ax.get_ylim())
+        short_log_labels(ax.yaxis, ax.get_ylim())
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:

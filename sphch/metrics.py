@@ -118,7 +118,7 @@ def structure_length(field: np.ndarray, spacing: float, periodic: tuple[bool, bo
     k = np.hypot(*np.meshgrid(kx, ky))
     dk = 2 * np.pi / (max(nx, ny) * spacing)
     shell = np.rint(k / dk).astype(int)
-    top = int(min(nx, ny) // 2 * (2 * np.pi / (min(nx, ny) * spacing)) / dk)
+    top = (min(nx, ny) // 2) * max(nx, ny) // min(nx, ny)  # the shorter side's Nyquist shell
     keep = (shell >= 1) & (shell <= top)
     # an rfft stores half the plane: the kx = 0 column (and the Nyquist one for even nx) once, the
     # others for +kx and -kx; the weights count every mode of the full plane once

@@ -51,13 +51,7 @@ def build(study, results) -> Page:
             t, om = series(r, name)
             ser.append({"label": label(r), "x": t, "y": om})
             numbers += [{"run": label(r), "t": a, name: b} for a, b in zip(t, om)]
-            fit = metrics.power_law(t, om, window)
-            q = name.replace("omega", "exponent")
-            half = (fit["ci_high"] - fit["ci_low"]) / 2
-            rows.append(row(q, fit["exponent"], r))
-            rows.append(row(q + "_ci", half, r))
-            fit_rows.append({"run": label(r), "Omega": title, "exponent": fit["exponent"], "ci_low": fit["ci_low"],
-                             "ci_high": fit["ci_high"], "points": fit["n_points"], "status": r.status_text()})
+            fit_rows.append(_fitted(rows, name.replace("omega", "exponent"), r, t, om, window, Omega=title))
         ref_line = _theory_line(ser, window, opts["theory"])
         figs.append(Figure(f"Omega(t), {title}", figures.line_plot(
             ser, xlabel="t", ylabel="Omega", logx=True, logy=True, lines=ref_line,
@@ -80,6 +74,17 @@ def build(study, results) -> Page:
     return Page(tuple(sections), quantities(rows), tuple(_conclusions(runs, opts, window, eps_window, rows)))
 
 
+def _fitted(rows, quantity, run, t, v, window, **columns) -> dict:
+    """The power law of v(t) over the window: its exponent and interval half-width go into ``rows``
+    (``quantity``, ``quantity``_ci), and its line of the fit table (with ``columns`` after the run)
+    is returned."""
+    fit = metrics.power_law(t, v, window)
+    rows.append(row(quantity, fit["exponent"], run))
+    rows.append(row(quantity + "_ci", (fit["ci_high"] - fit["ci_low"]) / 2, run))
+    return {"run": label(run), **columns, "exponent": fit["exponent"], "ci_low": fit["ci_low"],
+            "ci_high": fit["ci_high"], "points": fit["n_points"], "status": run.status_text()}
+
+
 def local_exponent(t, v) -> tuple[np.ndarray, np.ndarray]:
     """d ln v / d ln t between successive outputs, at the geometric mean of their times (outputs with
     t > 0 and v > 0 only): where it is flat, a power law holds, and that is where to fit one."""
@@ -97,11 +102,7 @@ def _length_section(runs, window, theory, rows) -> Section:
         tm, p = local_exponent(t, ell)
         local.append({"label": label(r), "x": tm, "y": p})
         numbers += [{"run": label(r), "t": a, "length_sk": b} for a, b in zip(t, ell)]
-        fit = metrics.power_law(t, ell, window)
-        rows.append(row("exponent_length", fit["exponent"], r))
-        rows.append(row("exponent_length_ci", (fit["ci_high"] - fit["ci_low"]) / 2, r))
-        fits.append({"run": label(r), "exponent": fit["exponent"], "ci_low": fit["ci_low"],
-                     "ci_high": fit["ci_high"], "points": fit["n_points"], "status": r.status_text()})
+        fits.append(_fitted(rows, "exponent_length", r, t, ell, window))
     xs = np.concatenate([s["x"] for s in local]) if local else np.array([])
     flat = [{"label": f"{theory:.3f}", "x": [xs.min(), xs.max()], "y": [theory, theory], "style": "k--"}] \
         if xs.size else []

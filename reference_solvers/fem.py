@@ -281,7 +281,7 @@ def _lattice_resolvent(a: Assembly, consistent: bool, stats: dict):
             stats["solves"] += 1
             return apply(r, 1.0 / (1.0 + alpha * lam + beta * lam * lam))
 
-        return solve, lambda v: apply(v, -lam)
+        return solve, lambda v: apply(v, -lam), None
 
     if consistent:
         inv_mass, mass_times = splu(a.mass.tocsc()).solve, a.mass.__matmul__
@@ -292,20 +292,27 @@ def _lattice_resolvent(a: Assembly, consistent: bool, stats: dict):
     def count(_):
         stats["cg_iterations"] += 1
 
+    def lattice_inverse(alpha, beta, z):
+        """The lattice A's inverse on z (a right-hand side already multiplied by Mm): CG's preconditioner."""
+        return apply(z / W_lat, 1.0 / (mu + alpha * kappa + beta * kappa * kappa / mu))
+
+    def precondition(alpha, beta, r):
+        """The Discretization's approximate resolvent: the lattice inverse of A on Mm r."""
+        return lattice_inverse(alpha, beta, mass_times(r))
+
     def solve(alpha, beta, r):
         stats["solves"] += 1
-        rhs = mass_times(r)
         A = LinearOperator((n, n), matvec=lambda v: mass_times(v) + alpha * (K @ v) + beta * (K @ inv_mass(K @ v)),
                            dtype=float)
-        factor = 1.0 / (mu + alpha * kappa + beta * kappa * kappa / mu)
-        P = LinearOperator((n, n), matvec=lambda z: apply(z / W_lat, factor), dtype=float)
+        rhs = mass_times(r)
+        P = LinearOperator((n, n), matvec=lambda z: lattice_inverse(alpha, beta, z), dtype=float)
         x, info = cg(A, rhs, x0=P @ rhs, rtol=CG_RTOL, atol=0.0, maxiter=CG_MAXITER, M=P, callback=count)
         if info != 0:
             raise RuntimeError(f"fem: conjugate gradients did not reach rtol {CG_RTOL:g} in {CG_MAXITER} "
                                f"iterations at (a, b) = ({alpha:g}, {beta:g})")
         return with_mass(x, W, float(W @ r))
 
-    return solve, lambda v: -inv_mass(K @ v)
+    return solve, lambda v: -inv_mass(K @ v), precondition
 
 
 def discretize(scene: Scene) -> Discretization:
@@ -314,7 +321,7 @@ def discretize(scene: Scene) -> Discretization:
     a = assemble(layout)
     stats = {"solves": 0, "cg_iterations": 0, "element": layout.element,
              "mass": scene["fem"]["mass"]}
-    solve, lap = _lattice_resolvent(a, consistent, stats)
+    solve, lap, precondition = _lattice_resolvent(a, consistent, stats)
     K = a.stiffness
     return Discretization(
         method="fem",
@@ -328,6 +335,7 @@ def discretize(scene: Scene) -> Discretization:
         sample=_sampler(a, scene),
         lap_bound=_lap_bound(layout, consistent),
         stats=stats,
+        precondition=precondition,
     )
 
 

@@ -25,6 +25,12 @@ which is all a linearly stabilised semi-implicit step needs (a = dt M S,
 b = dt M kappa). How it solves (a diagonal in Fourier space, a preconditioned
 Krylov method, a cached sparse factorisation) is the method's business; changing
 dt must not force the scheme to rebuild anything.
+
+A method whose ``solve`` iterates may also hand over ``precondition(a, b, r)``: a fixed linear
+approximation of the same inverse, cheaper than ``solve``. A scheme that only needs the
+resolvent as the preconditioner of its own Krylov method (Newton's, ``schemes.newton``) calls
+that instead (``approximate_solve``): an outer Krylov method corrects what the approximation
+misses, so solving the inner system exactly buys nothing.
 """
 
 from __future__ import annotations
@@ -63,10 +69,16 @@ class Discretization:
     # Lmu as assembled, before any projection the method applies (None: lap_mu projects nothing), so
     # that a conservation check sees a leak the projection would hide
     lap_mu_raw: Callable[[Vector], Vector] | None = None
+    # a fixed linear approximation of solve, for a preconditioner (None: solve itself)
+    precondition: Callable[[float, float, Vector], Vector] | None = None
 
     @property
     def raw_lap_mu(self) -> Callable[[Vector], Vector]:
         return self.lap_mu_raw or self.lap_mu
+
+    @property
+    def approximate_solve(self) -> Callable[[float, float, Vector], Vector]:
+        return self.precondition or self.solve
 
     @property
     def n(self) -> int:

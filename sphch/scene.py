@@ -154,9 +154,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "disorder": Key(NUMBER, 0.0, "each particle displaced uniformly by up to +-d L0 per axis",
                         in_range(0, 0.5, hi_open=True)),
         "seed": Key(int, 0, "seed of the disorder", in_range(0, 2**63 - 1)),
+        "laplacian": Key(str, "brookshaw", "'brookshaw' (seed eq. 10: conserves mass, inconsistent under "
+                         "disorder) or 'gmls2' / 'gmls4' (least squares exact for polynomials of degree 2 / 4: "
+                         "consistent, does not conserve mass by itself); the biharmonic is nested from it",
+                         one_of("brookshaw", "gmls2", "gmls4")),
         "solver": Key(str, "auto", "semi-implicit linear solver: 'cg' (conjugate gradients in the particle-"
-                      "volume inner product, lattice FFT/DCT-preconditioned), 'krylov' (GMRES, the same "
-                      "preconditioner), 'lu' (sparse LU, refactorised per dt; small problems), 'auto' (= 'cg')",
+                      "volume inner product, lattice FFT/DCT-preconditioned; Brookshaw only), 'krylov' (GMRES, "
+                      "the same preconditioner), 'lu' (sparse LU, refactorised per dt; small problems), "
+                      "'auto' ('cg' for Brookshaw, 'krylov' otherwise)",
                       one_of("auto", "cg", "krylov", "lu")),
     },
     "fd": {

@@ -13,7 +13,7 @@ from scipy import sparse
 
 from sphch import grid
 from sphch.sph import kernels, neighbours, operators, particles
-from sphch.sph.resolvent import KrylovResolvent, lattice_offsets, lattice_symbol
+from sphch.sph.resolvent import KrylovResolvent, lattice_symbol
 from tests.conftest import make_scene
 
 QUINTIC = kernels.Kernel("quintic", 3.1)
@@ -58,7 +58,7 @@ def test_mirrors_complete_every_kernel_support_on_the_lattice(bc):
     # the infinite lattice has the same 28 neighbours inside 3.1 L0 around every point;
     # with mirrors (and a particle's own mirror images) a lattice particle next to a
     # free side or in a corner sees them all
-    offsets, _ = lattice_offsets(QUINTIC, 1.0)
+    offsets, _ = operators.lattice_stencil(QUINTIC, 1.0)
     p = particles.lattice((24, 20), 1.0, BOUNDARIES[bc])
     pairs = neighbours.find(p, QUINTIC.support)
     assert np.all(np.bincount(pairs.i, minlength=p.n) == len(offsets))

@@ -5,6 +5,7 @@ conservation of mass, Young's law for the cubic wall energy, the spinodal, and t
 equilibrium shapes with free surfaces (seed eqs. 29-30).
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -264,3 +265,26 @@ def test_paper_droplet_reaches_equilibrium_with_both_wall_laws(law, alpha):
     else:
         # the seed's law with gamma = 0.5 moves the angle towards alpha, not all the way
         assert all(min(alpha, 90.0) - 0.5 <= a <= max(alpha, 90.0) + 0.5 for a in angles[-1])
+
+
+def test_implicit_scheme_on_disordered_particles_preconditions_with_the_lattice_inverse_alone():
+    # Newton's GMRES needs a fixed approximation of the resolvent, not the solve: the lattice inverse
+    # gives the same solution as the CG-solved resolvent (within the time tolerance) at no CG iteration
+    sc = make_scene(domain={"size": [24.0, 24.0]}, sph={"disorder": 0.1, "seed": 2},
+                    initial={"kind": "noise", "c0": 0.4, "amplitude": 0.05, "seed": 3},
+                    time={"t_end": 40.0, "outputs": [10.0, 40.0]})
+    disc = sph.discretize(sc)
+    assert disc.precondition is not None and disc.approximate_solve is disc.precondition
+    exact = dataclasses.replace(disc, precondition=None)
+    c0 = initial.evaluate(sc, disc.points[:, 0], disc.points[:, 1])
+    fe = FreeEnergy.from_scene(sc)
+    cg_before = disc.stats["iterations"]
+    lattice = schemes.integrate(disc, fe, None, c0, [0.0, 10.0, 40.0], sc["time"])
+    assert disc.stats["iterations"] == cg_before == 0
+    solved = schemes.integrate(exact, fe, None, c0, [0.0, 10.0, 40.0], sc["time"])
+    assert disc.stats["iterations"] > 0
+    assert lattice.status == solved.status == "ok"
+    spread = np.ptp(solved.fields[-1])
+    assert spread > 0.3                                   # the noise has grown into domains
+    diff = np.max(np.abs(lattice.fields[-1] - solved.fields[-1]))
+    assert diff < 3 * sc["time"]["tolerance"] * spread, diff

@@ -99,7 +99,7 @@ class ConvexEuler:
 
     def _filtered(self, d, alpha, h, kappa_h, S):
         self.traj.solves += 1
-        return implicit_inverse(self.model.disc, d, h, self.model.fe.M, S, kappa_h, alpha)
+        return implicit_inverse(self.model.disc, d, h, self.model.fe.M, S, kappa_h, alpha, approximate=True)
 
     def _splitting_defect(self, h, star, new):
         """The defect of the fully explicit concave part (theta = 0); a step's is (1 - theta) of it.

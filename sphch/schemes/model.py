@@ -88,10 +88,13 @@ class Model:
         return None
 
 
-def implicit_inverse(disc: Discretization, r, h: float, M: float, S: float, kappa: float, alpha: float = 1.0):
+def implicit_inverse(disc: Discretization, r, h: float, M: float, S: float, kappa: float, alpha: float = 1.0,
+                     approximate: bool = False):
     """(alpha - h M Lmu (S - kappa Lc))^-1 r by the method's resolvent: the implicit part of a step
-    with f'' frozen at S, which every scheme here inverts (as its step, preconditioner or filter)."""
-    return disc.solve(h * M * S / alpha, h * M * kappa / alpha, r / alpha)
+    with f'' frozen at S, which every scheme here inverts (as its step, preconditioner or filter).
+    ``approximate``: by the method's preconditioner where it has one (for use inside a Krylov method)."""
+    solve = disc.approximate_solve if approximate else disc.solve
+    return solve(h * M * S / alpha, h * M * kappa / alpha, r / alpha)
 
 
 def output_times(t_end: float, outputs) -> list[float]:

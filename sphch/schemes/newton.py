@@ -138,7 +138,7 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
 
     def prec(r):
         counts.solves += 1
-        x = implicit_inverse(disc, r, h, M, S, kh, a)
+        x = implicit_inverse(disc, r, h, M, S, kh, a, approximate=True)
         return x if lam is None else x / lam
 
     iters = [0]

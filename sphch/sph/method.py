@@ -41,11 +41,15 @@ def supports(scene) -> str | None:
 def _lattice_bound(scene) -> float:
     shape = scene.shape()
     kx, ky = wavenumbers(shape, scene.size, scene.periodic)
-    return float(lattice_symbol(kernels.from_scene(scene), scene.spacing, kx, ky).max())
+    return float(lattice_symbol(kernels.from_scene(scene), scene.spacing, kx, ky, scene["sph"]["laplacian"]).max())
 
 
 def _computed_bound(asm: Assembly) -> float:
-    """Largest eigenvalue of -L (similar to the symmetric -V^1/2 L V^-1/2), by ARPACK, with a margin."""
+    """Spectral radius of -L by ARPACK, with a margin: Brookshaw's -L is similar to the symmetric
+    -V^1/2 L V^-1/2; GMLS's is not symmetric (its eigenvalues are near the real axis, measured)."""
+    if not asm.symmetric:
+        mu = spla.eigs(asm.laplacian, k=1, which="LM", tol=1e-6, return_eigenvectors=False)[0]
+        return float(abs(mu)) * BOUND_MARGIN
     s = np.sqrt(asm.volume)
     S = spla.LinearOperator(asm.laplacian.shape, dtype=float,
                             matvec=lambda v: -s * (asm.laplacian @ (v / s)))
@@ -66,9 +70,16 @@ SOLVERS = {"auto": "cg", "cg": "cg", "krylov": "gmres", "lu": "lu"}  # sph.solve
 def make_resolvent(asm: Assembly, solver: str):
     if solver not in SOLVERS:
         raise ValueError(f"sph.solver = {solver!r}: allowed is one of {', '.join(map(repr, SOLVERS))}")
-    if SOLVERS[solver] == "lu":
+    method = SOLVERS[solver]
+    if not asm.symmetric:
+        if solver == "cg":
+            raise ValueError(f"sph.solver = 'cg' needs a V-self-adjoint Laplacian, and sph.laplacian = "
+                             f"{asm.operator!r} is not: allowed with it are 'auto', 'krylov' and 'lu'")
+        method = "gmres" if method == "cg" else method
+    if method == "lu":
         return LUResolvent(asm.laplacian, asm.volume)
-    return KrylovResolvent(asm.laplacian, asm.volume, asm.kernel, asm.particles, method=SOLVERS[solver])
+    return KrylovResolvent(asm.laplacian, asm.volume, asm.kernel, asm.particles, method=method,
+                           laplacian=asm.operator)
 
 
 def discretize(scene) -> Discretization:
@@ -89,10 +100,15 @@ def discretize(scene) -> Discretization:
         # L's entries, multiplied by a field that changes slowly (the stabilised scheme's
         # explicit part has mean S c0 ~ 4), drifted the seed's periodic run by 3e-10 by
         # t = 30000; removing the V-weighted mean of L v (zero in exact arithmetic;
-        # pairwise np.sum, which rounds less than a BLAS dot) leaves 2e-12
+        # pairwise np.sum, which rounds less than a BLAS dot) leaves 2e-12. For a GMLS L the
+        # mean is not zero: it is L's leak, and removing it is what conserves mass
         y = L @ v
         y -= np.sum(V * y) / V_sum
         return y
+
+    # Lc needs no projection (a constant in mu does not move c), and GMLS's would cost it its
+    # consistency: the mean removed is the Shepard volumes' quadrature error of the Laplacian
+    lap_c = lap if asm.symmetric else (lambda v: L @ v)
 
     def gradient_energy(c):
         return -0.5 * float((V * c) @ (L @ c))
@@ -108,13 +124,14 @@ def discretize(scene) -> Discretization:
         weights=V,
         wall_measure=boundaries.wall_measure(p, V, scene.boundary),
         lap_mu=lap,
-        lap_c=lap,
+        lap_c=lap_c,
         solve=solve,
         gradient_energy=gradient_energy,
         sample=sample,
         lap_bound=bound,
         stats=solve.stats,
         lap_mu_raw=lambda v: L @ v,
+        precondition=getattr(solve, "approximation", None),
     )
 
 

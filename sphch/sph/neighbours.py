@@ -2,8 +2,9 @@
 
 The tree holds the particles and their mirror images (``boundaries``); periodic axes
 use cKDTree's ``boxsize`` (a zero box length leaves an axis open, which is where the
-mirrors live). A pair is reported as (i, j, r): particle i, the particle j that the
-neighbour is or mirrors, and their distance (minimum image on periodic axes).
+mirrors live). A pair is reported as (i, j, r, d): particle i, the particle j that the
+neighbour is or mirrors, their distance and the displacement from i to the neighbour
+(minimum image on periodic axes; consistent operators need the direction, ``gmls``).
 Pairs of two particles appear in both orders; a pair with a mirror image appears
 once, from the particle's side, and its partner (j, mirror of i) is found on its own.
 A particle's own mirror images are kept: they count in the kernel sums of the
@@ -27,6 +28,7 @@ class Pairs:
     j: np.ndarray  # column particle (the owner of a mirror image)
     r: np.ndarray  # distance, > 0
     n: int         # rows: particles (targets, for ``cross``)
+    d: np.ndarray | None = None  # (pairs, 2) displacement x_neighbour - x_i (``find`` only)
 
     def __len__(self) -> int:
         return len(self.i)
@@ -61,13 +63,15 @@ def find(particles: Particles, radius: float) -> Pairs:
     pq = pq[pq[:, 0] < n]           # p < q: pairs of two mirrors have p >= n
     p, q = pq[:, 0], pq[:, 1]
     del pq
-    r = np.hypot(*_minimum_image(ext[p] - ext[q], particles).T)
+    d = _minimum_image(ext[q] - ext[p], particles)
+    r = np.hypot(*d.T)
     both = q < n
     i = np.concatenate([p, q[both]])
     j = np.concatenate([own[q], p[both]])
     r = np.concatenate([r, r[both]])
+    d = np.concatenate([d, -d[both]])
     dtype = np.int32 if n < 2**31 else np.int64
-    return Pairs(i.astype(dtype), j.astype(dtype), r, n)
+    return Pairs(i.astype(dtype), j.astype(dtype), r, n, d)
 
 
 def cross(particles: Particles, targets: np.ndarray, radius: float) -> Pairs:

@@ -30,10 +30,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import sparse
 
-from . import boundaries, kernels, neighbours, particles as particles_mod
+from . import boundaries, gmls, kernels, neighbours, particles as particles_mod
 from .kernels import Kernel
 from .neighbours import Pairs
 from .particles import Particles
+
+
+# sph.laplacian: Brookshaw's (seed eq. 10, conservative) or GMLS of degree 2 or 4 (consistent; ``gmls``)
+LAPLACIANS = {"brookshaw": None, "gmls2": 2, "gmls4": 4}
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,12 @@ class Assembly:
     pairs: Pairs
     volume: np.ndarray
     laplacian: sparse.csr_array
+    operator: str = "brookshaw"    # which Laplacian (LAPLACIANS)
+
+    @property
+    def symmetric(self) -> bool:
+        """V L symmetric (mass-conserving, V-self-adjoint): Brookshaw's."""
+        return self.operator == "brookshaw"
 
 
 def brookshaw(pairs: Pairs, volume: np.ndarray, kernel: Kernel, alpha: np.ndarray | None = None
@@ -60,10 +70,37 @@ def brookshaw(pairs: Pairs, volume: np.ndarray, kernel: Kernel, alpha: np.ndarra
                             shape=(n, n))
 
 
-def assemble_particles(particles: Particles, kernel: Kernel) -> Assembly:
+def _degree(operator: str):
+    if operator not in LAPLACIANS:
+        raise ValueError(f"sph.laplacian = {operator!r}: allowed is one of {', '.join(map(repr, LAPLACIANS))}")
+    return LAPLACIANS[operator]
+
+
+def laplacian(operator: str, pairs: Pairs, volume: np.ndarray, kernel: Kernel) -> sparse.csr_array:
+    degree = _degree(operator)
+    return brookshaw(pairs, volume, kernel) if degree is None else gmls.laplacian(pairs, volume, kernel, degree)
+
+
+def lattice_stencil(kernel: Kernel, spacing: float, operator: str = "brookshaw") -> tuple[np.ndarray, np.ndarray]:
+    """(offsets (m, 2) in units of L0, coefficients L_o) of the Laplacian on the undisturbed lattice,
+    the same at every particle (mirrors included: their images are lattice points)."""
+    R = int(math.ceil(kernel.support / spacing))
+    J, I = np.mgrid[-R:R + 1, -R:R + 1]
+    o = np.column_stack([I.ravel(), J.ravel()])
+    r = np.hypot(o[:, 0], o[:, 1]) * spacing
+    keep = (r > 0) & (r < kernel.support)
+    o, r = o[keep], r[keep]
+    degree = _degree(operator)
+    if degree is None:
+        return o, -spacing**2 * 2.0 * kernel.f(r)
+    # the volumes are all equal on the lattice, and GMLS weights do not depend on their scale
+    return o, gmls.weights(np.zeros(len(r), dtype=np.int64), o * spacing, kernel.w(r), 1, degree, kernel.support)
+
+
+def assemble_particles(particles: Particles, kernel: Kernel, operator: str = "brookshaw") -> Assembly:
     pairs = neighbours.find(particles, kernel.support)
     volume = particles_mod.shepard_volumes(particles, pairs, kernel)
-    return Assembly(particles, kernel, pairs, volume, brookshaw(pairs, volume, kernel))
+    return Assembly(particles, kernel, pairs, volume, laplacian(operator, pairs, volume, kernel), operator)
 
 
 def assemble(scene) -> Assembly:
@@ -71,7 +108,8 @@ def assemble(scene) -> Assembly:
     why = boundaries.check(scene)
     if why:
         raise ValueError(why)
-    return assemble_particles(particles_mod.from_scene(scene), kernels.from_scene(scene))
+    return assemble_particles(particles_mod.from_scene(scene), kernels.from_scene(scene),
+                              scene["sph"]["laplacian"])
 
 
 def matrices(scene=None, *, particles: Particles | None = None, kernel: Kernel | None = None,

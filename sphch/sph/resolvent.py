@@ -2,12 +2,13 @@
 
 ``cg`` (the default, what ``auto`` means) and ``krylov`` are Krylov methods preconditioned by
 the same operator on the undisturbed lattice. On the cell-centred lattice of spacing L0 the
-Brookshaw operator is translation invariant, so e^{i k.x} is an eigenvector of -L with the
-lattice symbol
+SPH Laplacian (either operator) is translation invariant, so e^{i k.x} is an eigenvector of -L
+with the lattice symbol
 
-    lambda(k) = -sum_o L0^2 2 F(|o|) (1 - cos k.o)  >= 0,
+    lambda(k) = sum_o L_o (1 - cos k.o),
 
-o running over the lattice offsets inside the kernel support. Periodic axes are
+o running over the lattice offsets inside the kernel support and L_o the operator's coefficient
+there (Brookshaw's: L_o = -L0^2 2 F(|o|) > 0, so lambda >= 0). Periodic axes are
 diagonalised by the FFT (k = 2 pi m / L); on free and wall axes the mirrored lattice
 operator is diagonalised exactly by the cosine basis cos(pi m x / L) (DCT-II forward,
 FFTW REDFT10, and DCT-III back, REDFT01), because the even extension the mirrors
@@ -28,6 +29,13 @@ is corrected by the constant that restores it, so that the solver's residual doe
 
 ``lu``: scipy's sparse LU of the assembled matrix, cached per (a, b): the
 reference in tests and a choice for small problems.
+
+A Laplacian whose V L has non-zero column sums (GMLS, ``gmls``) does not conserve mass by
+itself. The engine's Lmu then removes the V-weighted mean of L v (``method``): it is the
+projected operator L~ = L - 1 c^T with c = V L / sum V, while Lc is L itself. Both resolvents
+solve with (I - a L~ + b L~ L), so that a step conserves mass as the rest of the scheme does:
+Krylov by applying it, LU by the Sherman-Morrison formula for the rank-one term,
+(I - a L~ + b L~ L) = A0 + 1 u^T with A0 = I - a L + b L^2 and u = a c - b L^T c.
 """
 
 from __future__ import annotations
@@ -41,6 +49,7 @@ from scipy.sparse import linalg as spla
 
 from ..discretization import with_mass
 from .kernels import Kernel
+from .operators import lattice_stencil
 from ..transforms import CellTransform, wavenumbers
 
 RTOL = 1e-10
@@ -52,22 +61,20 @@ KRYLOV_METHODS = ("cg", "gmres")
 EXACT = 1e-12  # relative difference below which L is taken to be the lattice operator
 
 
-def lattice_offsets(kernel: Kernel, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """(offsets (m, 2) in units of L0, weights L0^2 2 F(r)) of the lattice points inside the support, origin excluded."""
-    R = int(math.ceil(kernel.support / spacing))
-    J, I = np.mgrid[-R:R + 1, -R:R + 1]
-    o = np.column_stack([I.ravel(), J.ravel()])
-    r = np.hypot(o[:, 0], o[:, 1]) * spacing
-    keep = (r > 0) & (r < kernel.support)
-    return o[keep], spacing**2 * 2.0 * kernel.f(r[keep])
+def column_leak(L, volume) -> np.ndarray | None:
+    """c = V L / sum V, the V-weighted column sums of L (None when they are zero, as Brookshaw's are)."""
+    c = (volume @ L) / volume.sum()
+    return None if np.abs(c).max() <= EXACT * abs(L).max() else c
 
 
-def lattice_symbol(kernel: Kernel, spacing: float, kx: np.ndarray, ky: np.ndarray) -> np.ndarray:
-    """lambda(k) on the grid kx (last axis) x ky (first axis): the eigenvalues of -L on the lattice."""
-    offsets, w = lattice_offsets(kernel, spacing)
+def lattice_symbol(kernel: Kernel, spacing: float, kx: np.ndarray, ky: np.ndarray,
+                   laplacian: str = "brookshaw") -> np.ndarray:
+    """lambda(k) on the grid kx (last axis) x ky (first axis): the eigenvalues of -L on the lattice,
+    sum_o L_o (1 - cos k.o) over the operator's lattice stencil (``operators.lattice_stencil``)."""
+    offsets, coefficients = lattice_stencil(kernel, spacing, laplacian)
     lam = np.zeros((len(ky), len(kx)))
-    for (ox, oy), wo in zip(offsets * spacing, w):
-        lam -= wo * (1.0 - np.cos(ky[:, None] * oy + kx[None, :] * ox))
+    for (ox, oy), co in zip(offsets * spacing, coefficients):
+        lam += co * (1.0 - np.cos(ky[:, None] * oy + kx[None, :] * ox))
     return lam
 
 
@@ -76,11 +83,12 @@ class KrylovResolvent:
     preconditioned by the lattice operator's exact inverse (see module doc)."""
 
     def __init__(self, L, volume, kernel: Kernel, particles, rtol: float = RTOL, max_cycles: int = MAX_CYCLES,
-                 threads: int = 1, method: str = "cg"):
+                 threads: int = 1, method: str = "cg", laplacian: str = "brookshaw"):
         if method not in KRYLOV_METHODS:
             raise ValueError(f"Krylov method {method!r}: allowed is one of {', '.join(KRYLOV_METHODS)}")
         self.L = L
         self.V = volume
+        self.leak = column_leak(L, volume)
         self.method = method
         self.rtol = rtol
         self.max_cycles = max_cycles
@@ -88,7 +96,7 @@ class KrylovResolvent:
         shape = particles.shape
         self.transform = CellTransform(shape, particles.periodic, threads)
         kx, ky = wavenumbers(shape, particles.size, particles.periodic)
-        self.lam = lattice_symbol(kernel, particles.spacing, kx, ky)
+        self.lam = lattice_symbol(kernel, particles.spacing, kx, ky, laplacian)
         self._diag: OrderedDict = OrderedDict()
         n = particles.n
         self._shape = (n, n)
@@ -119,6 +127,12 @@ class KrylovResolvent:
     def precondition(self, a, b, r):
         return self.transform.apply(r, self._inverse_symbol(a, b))
 
+    @property
+    def approximation(self):
+        """The lattice inverse as the Discretization's ``precondition`` (None on the lattice, where
+        the solve is that inverse already)."""
+        return None if self.exact else self.precondition
+
     def precondition_v(self, a, b, r):
         """P0 (V r) / mean(V): the lattice inverse made self-adjoint in the V inner product.
 
@@ -128,9 +142,13 @@ class KrylovResolvent:
         """
         return self.transform.apply(self._v_scaled * r, self._inverse_symbol(a, b))
 
-    def apply(self, a, b, x):
+    def lap_mu(self, x):
+        """L~ x (module doc): L x, less its V-weighted mean where L leaks mass."""
         Lx = self.L @ x
-        return x - a * Lx + b * (self.L @ Lx)
+        return Lx if self.leak is None else Lx - self.leak @ x
+
+    def apply(self, a, b, x):
+        return x - a * self.lap_mu(x) + b * self.lap_mu(self.L @ x)
 
     def __call__(self, a: float, b: float, r: np.ndarray) -> np.ndarray:
         self.stats["solves"] += 1
@@ -196,11 +214,13 @@ class KrylovResolvent:
 
 
 class LUResolvent:
-    """Sparse LU of (I - a L + b L^2), factorised once per (a, b) and kept for the last few pairs."""
+    """Sparse LU of (I - a L + b L^2), factorised once per (a, b) and kept for the last few pairs
+    (with L~ for a leaking L: the module doc)."""
 
     def __init__(self, L, volume):
         self.L = sparse.csc_array(L)
         self.V = volume
+        self.leak = column_leak(self.L, volume)
         self._LL = None
         self._lu: OrderedDict = OrderedDict()
         self.stats = {"solver": "lu", "solves": 0, "factorisations": 0}
@@ -214,6 +234,11 @@ class LUResolvent:
             n = self.L.shape[0]
             A = (sparse.identity(n, format="csc") - a * self.L + b * self._LL).tocsc()
             lu = spla.splu(A)
+            if self.leak is not None:
+                c = self.leak
+                u = a * c - b * (self.L.T @ c)
+                z = lu.solve(np.ones(n))
+                lu = (lu, z, u, 1.0 + u @ z)
             self.stats["factorisations"] += 1
             self._lu[key] = lu
             if len(self._lu) > LU_CACHE:
@@ -224,4 +249,9 @@ class LUResolvent:
 
     def __call__(self, a: float, b: float, r: np.ndarray) -> np.ndarray:
         self.stats["solves"] += 1
-        return self.factor(a, b).solve(r)
+        lu = self.factor(a, b)
+        if self.leak is None:
+            return lu.solve(r)
+        lu, z, u, denominator = lu
+        y = lu.solve(r)
+        return y - z * ((u @ y) / denominator)

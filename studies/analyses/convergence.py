@@ -112,6 +112,8 @@ def build(study, results) -> Page:
             pending = bool(runs) and all(r.pending for r in runs)
             note = _note(o, runs, factor)
             labels = {"method": ref.method if ref else name, "group": ref.labels["group"] if ref else ""}
+            if ref is not None and _laplacian(ref):
+                labels["sph.laplacian"] = _laplacian(ref)
             rows.append(row(f"order_{op}", o["fit"], None, note=note, pending=pending, **labels))
             finite = [e for e in es if math.isfinite(e)]
             rows.append(row(f"max_error_{op}", max(finite) if finite else math.nan, None,
@@ -143,8 +145,9 @@ def build(study, results) -> Page:
                                     logy=True), pd.DataFrame(data)),)))
 
     sections.append(_disorder_section(results, norm, tol, factor, rows))
-    rows += [row("mass_leak", r.summary.get("mass_leak", math.nan) if r.ok else math.nan, r)
-             for r in results.runs]
+    rows += [row("mass_leak", r.summary.get("mass_leak", math.nan) if r.ok else math.nan, r,
+                 conservative=_laplacian(r) in (None, "brookshaw"),
+                 **({"sph.laplacian": _laplacian(r)} if _laplacian(r) else {})) for r in results.runs]
     # operators alone, no time stepping: every quantity's time error is zero, so none is time-dominated
     rows = [dict(q, **time_error.fields(q["value"], 0.0)) for q in rows]
     return Page(tuple(sections), quantities(rows), tuple(_conclusions(by_method, rows, norm)))
@@ -158,7 +161,8 @@ def _conclusions(by_method, rows, norm) -> list[Conclusion]:
             method = runs[0].method if runs else name
             got = {q: r for q in (f"order_{op}", f"max_error_{op}") for r in rows
                    if r["quantity"] == q and r.get("method") == method
-                   and r.get("group") == (runs[0].labels["group"] if runs else "")}
+                   and r.get("group") == (runs[0].labels["group"] if runs else "")
+                   and r.get("sph.laplacian") == (_laplacian(runs[0]) if runs else None)}
             order, err = got[f"order_{op}"]["value"], got[f"max_error_{op}"]["value"]
             errors[name] = tuple(_err(r, op, norm) for r in sorted(runs, key=_n))
             why = got[f"order_{op}"]["note"]
@@ -179,22 +183,46 @@ def _conclusions(by_method, rows, norm) -> list[Conclusion]:
                      "other (drawn dashed in the figure).")
         out.append(Conclusion(text, f"{op} error against N", (f"order_{op}", f"max_error_{op}")))
     dis = [r for r in rows if r["quantity"].endswith("_disordered")]
-    if dis:
-        worst = max((r["sph.disorder"] for r in dis), default=math.nan)
+    for lap in sorted({r["sph.laplacian"] for r in dis}, key=lambda op: (op != "brookshaw", op)):
+        mine = [r for r in dis if r["sph.laplacian"] == lap]
+        worst = max((r["sph.disorder"] for r in mine), default=math.nan)
         at = {r["quantity"].removeprefix("order_").removesuffix("_disordered"): r["value"]
-              for r in dis if r["sph.disorder"] == worst}
+              for r in mine if r["sph.disorder"] == worst}
         parts = [f"the {NAMES[op]} {say.num(at.get(op, math.nan), '.2f')}" for op in OPERATORS]
-        out.append(Conclusion(f"Under the largest disorder ({worst:g} L0) the SPH fit orders are " + say.prose(parts)
-                              + "; an order near 0 or below means the error stops decreasing with N.",
-                              "SPH laplacian error against N, by disorder",
+        out.append(Conclusion(f"Under the largest disorder ({worst:g} L0) the fit orders of {_sph_name(lap)} "
+                              f"({lap}) are " + say.prose(parts) + "; an order near 0 or below means the error "
+                              "stops decreasing with N.", _disorder_figure(lap, "laplacian"),
                               tuple(f"order_{op}_disordered" for op in OPERATORS)))
+    leaks = [r for r in rows if r["quantity"] == "mass_leak" and r.get("method") == "sph"
+             and say.finite(r["value"])]
+    for lap in sorted({r["sph.laplacian"] for r in leaks} - {"brookshaw"}):
+        mine = [r for r in leaks if r["sph.laplacian"] == lap]
+        disordered = [r["value"] for r in mine if r.get("sph.disorder", 0) > 0]
+        if disordered:
+            out.append(Conclusion(
+                f"{_sph_name(lap)} does not conserve mass by itself: its V L has column sums that are not "
+                f"round-off, a leak |sum V (L v)| / sum V |L v| of {min(disordered):.2g} to "
+                f"{max(disordered):.2g} on random fields under disorder, where Brookshaw's is round-off. "
+                "Consistency and conservation are not had together here; the engine removes the V-weighted "
+                "mean of L v (its Lmu is the projected operator), so runs conserve mass by that projection.",
+                "", ("mass_leak",)))
     return out
+
+
+def _laplacian(run) -> str | None:
+    """The SPH Laplacian of a run (``sph.laplacian``), None for the grid methods."""
+    return run.scene["sph"]["laplacian"] if run.method == "sph" else None
+
+
+def _sph_name(laplacian: str) -> str:
+    return "sph" if laplacian == "brookshaw" else f"sph {laplacian}"
 
 
 def _resolution_runs(results) -> dict:
     out = {}
     for r in results.select(group="n") + results.select(group="grid"):
-        out.setdefault(r.method if r.labels["group"] == "grid" else f"{r.method} regular", []).append(r)
+        name = r.method if r.labels["group"] == "grid" else f"{_sph_name(_laplacian(r))} regular"
+        out.setdefault(name, []).append(r)
     return out
 
 
@@ -213,40 +241,50 @@ def _slopes(ser) -> list[dict]:
 
 def _disorder_section(results, norm, tol, factor, rows) -> Section:
     runs = results.select(group="disorder") + [r for r in results.select(group="n")]
-    levels = sorted({r.scene["sph"]["disorder"] for r in runs})
+    laplacians = sorted({_laplacian(r) for r in runs}, key=lambda op: (op != "brookshaw", op))
     figs, table = [], []
-    for op in OPERATORS:
-        ser, data = [], []
-        for d in levels:
-            at = [r for r in runs if r.scene["sph"]["disorder"] == d]
-            ns = sorted({_n(r) for r in at})
-            mean, lo, hi, floor = [], [], [], []
-            for n in ns:
-                es = np.array([_err(r, op, norm) for r in at if _n(r) == n])
-                es = es[np.isfinite(es)]
-                m, half = _mean_ci(es)
-                floor.append(factor * max((_roundoff(r, op) for r in at if _n(r) == n), default=0.0))
-                mean.append(m)
-                lo.append(m - half)
-                hi.append(m + half)
-                data.append({"disorder": d, "N": n, "seeds": len(es), "mean error": m, "ci95 half-width": half})
-            ser.append({"label": f"disorder {d:g}", "x": ns, "y": mean, "band": (lo, hi)})
-            spacing = [at[0].scene["domain"]["size"][0] / n for n in ns] if at else []
-            o = orders(spacing, mean, tol, floor)
-            table.append({"operator": op, "disorder": d, "fit order": o["fit"],
-                          "pairwise": ", ".join(f"{p:.2f}" for p in o["pairwise"]), "asymptotic": o["asymptotic"]})
-            pending = bool(at) and all(r.pending for r in at)
-            note = _note(o, at, factor)
-            rows.append(row(f"order_{op}_disordered", o["fit"], None, note=note, pending=pending, method="sph",
-                            **{"sph.disorder": d}))
-        figs.append(Figure(f"SPH {op} error against N, by disorder", figures.line_plot(
-            ser, xlabel="particles per side N", ylabel=f"relative {norm} error", logx=True, logy=True),
-            pd.DataFrame(data), "Mean over seeds, band: 95 % interval of the mean (Student t)."))
+    for lap in laplacians:
+        mine = [r for r in runs if _laplacian(r) == lap]
+        levels = sorted({r.scene["sph"]["disorder"] for r in mine})
+        for op in OPERATORS:
+            ser, data = [], []
+            for d in levels:
+                at = [r for r in mine if r.scene["sph"]["disorder"] == d]
+                ns = sorted({_n(r) for r in at})
+                mean, lo, hi, floor = [], [], [], []
+                for n in ns:
+                    es = np.array([_err(r, op, norm) for r in at if _n(r) == n])
+                    es = es[np.isfinite(es)]
+                    m, half = _mean_ci(es)
+                    floor.append(factor * max((_roundoff(r, op) for r in at if _n(r) == n), default=0.0))
+                    mean.append(m)
+                    lo.append(m - half)
+                    hi.append(m + half)
+                    data.append({"laplacian": lap, "disorder": d, "N": n, "seeds": len(es), "mean error": m,
+                                 "ci95 half-width": half})
+                ser.append({"label": f"disorder {d:g}", "x": ns, "y": mean, "band": (lo, hi)})
+                spacing = [at[0].scene["domain"]["size"][0] / n for n in ns] if at else []
+                o = orders(spacing, mean, tol, floor)
+                table.append({"laplacian": lap, "operator": op, "disorder": d, "fit order": o["fit"],
+                              "pairwise": ", ".join(f"{p:.2f}" for p in o["pairwise"]),
+                              "asymptotic": o["asymptotic"]})
+                pending = bool(at) and all(r.pending for r in at)
+                note = _note(o, at, factor)
+                rows.append(row(f"order_{op}_disordered", o["fit"], None, note=note, pending=pending, method="sph",
+                                **{"sph.disorder": d, "sph.laplacian": lap}))
+            figs.append(Figure(_disorder_figure(lap, op), figures.line_plot(
+                ser, xlabel="particles per side N", ylabel=f"relative {norm} error", logx=True, logy=True,
+                lines=_slopes(ser)), pd.DataFrame(data), "Mean over seeds, band: 95 % interval of the mean (Student t)."))
     return Section("Against particle disorder", "Each particle displaced uniformly by up to +-d L0 per axis, "
-                   "several seeds per level; the seed's eq. (17) predicts an error that stops decreasing. The "
-                   "pointwise errors of the Laplacian and the nested biharmonic beside the error of a solved "
-                   "problem, the resolvent (I + tau lap^2) x = (1 + tau k^4) u.",
+                   "several seeds per level, for each SPH Laplacian (sph.laplacian): Brookshaw's (the seed's eq. 10) "
+                   "and the GMLS operators exact for polynomials of degree 2 and 4. The seed's eq. (17) predicts "
+                   "an error that stops decreasing. The pointwise errors of the Laplacian and the nested biharmonic "
+                   "beside the error of a solved problem, the resolvent (I + tau lap^2) x = (1 + tau k^4) u.",
                    figures=tuple(figs), tables=(Table("Observed orders by disorder", pd.DataFrame(table)),))
+
+
+def _disorder_figure(laplacian: str, op: str) -> str:
+    return f"{_sph_name(laplacian)} {op} error against N, by disorder"
 
 
 def _mean_ci(values: np.ndarray) -> tuple[float, float]:

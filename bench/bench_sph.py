@@ -7,7 +7,9 @@
 - Assembly time, memory and time per step against particle count (64^2 to 1024^2)
   are in ``bench_cost``, side by side with the grid methods.
 - The same run at the seed's disorder +-5 %, side by side with it: CPU time, the ratio
-  (target: at most 1.5) and the solver's iterations per solve over the run.
+  (target: at most 1.5), the scheme's Newton-GMRES iterations and the resolvent's solves and
+  iterations over the run (the implicit scheme preconditions with the lattice inverse and solves
+  none: docs/schemes.md).
 - CG (the default) and GMRES iterations per solve against disorder (0, 0.05, 0.1, 0.25) on
   100^2 particles, for the scheme's (a, b) at small and large dt, against the targets
   (at most 3 at +-5 %, 6 at +-25 %, for dt >= 1); the lattice-preconditioned solves against the
@@ -72,7 +74,8 @@ def _disorder_side_by_side(sc) -> list[dict]:
     ratio = cpu / lattice_cpu
     return [
         {"group": G, "name": "paper_periodic t=30000, disorder 0.05: CPU time", "value": cpu, "unit": "s CPU",
-         "note": f"wall {wall:.1f} s; status {summary['status']}, {summary['steps']} steps; solver {st.get('solver')}: "
+         "note": f"wall {wall:.1f} s; status {summary['status']}, {summary['steps']} steps, "
+                 f"{summary.get('krylov_iterations', 0)} Newton-GMRES iterations; resolvent {st.get('solver')}: "
                  f"{st.get('solves', 0)} solves, {per_solve:.2f} iterations per solve, at most "
                  f"{st.get('iterations_max', 0)}"},
         {"group": G, "name": "paper_periodic t=30000: CPU time, disorder 0.05 / lattice", "value": ratio, "unit": "x",

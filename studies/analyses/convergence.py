@@ -2,9 +2,10 @@
 resolution, support ratio and disorder, with observed orders by fit and pairwise.
 
 Groups the spec is expected to have (any may be missing): ``n`` (SPH on the regular lattice at
-a fixed support ratio, swept over ``domain.spacing``), ``support`` (SPH swept over
-``sph.support_radius``), ``disorder`` (SPH swept over spacing, ``sph.disorder`` and
-``sph.seed``) and ``grid`` (the grid methods swept over spacing). Every run, of these groups or any
+a fixed support ratio, swept over ``domain.spacing`` and possibly ``sph.laplacian``), ``support``
+(SPH swept over ``sph.support_radius``), ``disorder`` and ``disorder-gmls`` (SPH swept over
+spacing, ``sph.disorder``, ``sph.seed`` and possibly ``sph.laplacian``) and ``grid`` (the grid
+methods swept over spacing). Every run, of these groups or any
 other (boundary boxes), gives its ``mass_leak``.
 """
 
@@ -37,6 +38,7 @@ OPTIONS = {
                            in_range(1, None)),
 }
 EXACT = "exact to round-off"
+CONVERGING = 0.5  # a fit order above this is an error that falls with N
 
 
 def orders(h, e, tol: float, floor=0.0) -> dict:
@@ -189,9 +191,22 @@ def _conclusions(by_method, rows, norm) -> list[Conclusion]:
         at = {r["quantity"].removeprefix("order_").removesuffix("_disordered"): r["value"]
               for r in mine if r["sph.disorder"] == worst}
         parts = [f"the {NAMES[op]} {say.num(at.get(op, math.nan), '.2f')}" for op in OPERATORS]
-        out.append(Conclusion(f"Under the largest disorder ({worst:g} L0) the fit orders of {_sph_name(lap)} "
-                              f"({lap}) are " + say.prose(parts) + "; an order near 0 or below means the error "
-                              "stops decreasing with N.", _disorder_figure(lap, "laplacian"),
+        text = (f"Under the largest disorder ({worst:g} L0) the fit orders of {_sph_name(lap)} ({lap}) are "
+                + say.prose(parts) + "; an order near 0 or below means the error stops decreasing with N.")
+        if lap == "brookshaw":
+            lattice = next((r["value"] for r in mine if r["sph.disorder"] == 0
+                            and r["quantity"] == "order_biharmonic_disordered"), math.nan)
+            text += (f" The seed's eqs. (16) and (17) put the nested biharmonic's truncation error at "
+                     f"|grad A| O(h^4 (L0/h)^(2 zeta + 2)) on the lattice and |grad A| O(d^2 L0^2 (L0/h)^(2 zeta + 2)) "
+                     f"under disorder: at a fixed support ratio, with d a fixed fraction of L0, both order 4. "
+                     f"Measured: {say.num(lattice, '.2f')} on the lattice and "
+                     f"{say.num(at.get('biharmonic', math.nan), '.2f')} at +-{worst:g} L0.")
+            solved, pointwise = at.get("solution", math.nan), at.get("biharmonic", math.nan)
+            if say.finite(solved) and say.finite(pointwise):
+                text += (" So the seed's claim that the approximation is not sensitive to disorder "
+                         + ("holds" if pointwise > CONVERGING else "does not hold") + " pointwise, and "
+                         + ("holds" if solved > CONVERGING else "does not hold") + " for the solved problem.")
+        out.append(Conclusion(text, _disorder_figure(lap, "laplacian"),
                               tuple(f"order_{op}_disordered" for op in OPERATORS)))
     leaks = [r for r in rows if r["quantity"] == "mass_leak" and r.get("method") == "sph"
              and say.finite(r["value"])]
@@ -240,7 +255,7 @@ def _slopes(ser) -> list[dict]:
 
 
 def _disorder_section(results, norm, tol, factor, rows) -> Section:
-    runs = results.select(group="disorder") + [r for r in results.select(group="n")]
+    runs = results.select(group="disorder") + results.select(group="disorder-gmls") + results.select(group="n")
     laplacians = sorted({_laplacian(r) for r in runs}, key=lambda op: (op != "brookshaw", op))
     figs, table = [], []
     for lap in laplacians:

@@ -60,7 +60,7 @@ class _Stabilised:
         disc, M = self.model.disc, self.M
         d = h * M * disc.lap_mu(self.S * (new - star))
         self.traj.solves += 1
-        le = implicit_inverse(disc, d, h, M, self.S, self.kappa, alpha, approximate=True)
+        le = implicit_inverse(disc, d, h, M, self.S, self.kappa, alpha)
         return float(np.max(np.abs(le))) / (relative_scale(new) * self.tol)
 
     def euler_doubling(self, c, h):

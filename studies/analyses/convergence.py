@@ -27,7 +27,8 @@ from .common import row
 
 OPERATORS = ("laplacian", "biharmonic", "solution")
 QUANTITIES = (*(f"{q}_{op}{s}" for op in OPERATORS for q, s in (("order", ""), ("max_error", ""),
-              ("order", "_disordered"))), "mass_leak")
+              ("order", "_disordered"), ("order", "_growing"))), "mass_leak")
+GROWING = "support-growing"  # the groups (one per N) whose support radius grows as N^(1/2)
 NAMES = {"laplacian": "Laplacian", "biharmonic": "biharmonic", "solution": "solved problem"}
 OPTIONS = {
     "norm": Key(str, "rms", "error norm of the figures and orders: 'rms' or 'max'", one_of("rms", "max")),
@@ -147,6 +148,9 @@ def build(study, results) -> Page:
                                     logy=True), pd.DataFrame(data)),)))
 
     sections.append(_disorder_section(results, norm, tol, factor, rows))
+    growing = _growing_section(results, norm, tol, factor, rows)
+    if growing is not None:
+        sections.append(growing)
     rows += [row("mass_leak", r.summary.get("mass_leak", math.nan) if r.ok else math.nan, r,
                  conservative=_laplacian(r) in (None, "brookshaw"),
                  **({"sph.laplacian": _laplacian(r)} if _laplacian(r) else {})) for r in results.runs]
@@ -208,6 +212,16 @@ def _conclusions(by_method, rows, norm) -> list[Conclusion]:
                          + ("holds" if solved > CONVERGING else "does not hold") + " for the solved problem.")
         out.append(Conclusion(text, _disorder_figure(lap, "laplacian"),
                               tuple(f"order_{op}_disordered" for op in OPERATORS)))
+    growing = {r["quantity"].removeprefix("order_").removesuffix("_growing"): r["value"] for r in rows
+               if r["quantity"].endswith("_growing")}
+    if growing:
+        parts = [f"the {NAMES[op]} {say.num(growing.get(op, math.nan), '.2f')}" for op in OPERATORS]
+        pointwise = [growing.get(op, math.nan) for op in ("laplacian", "biharmonic")]
+        verdict = ("converge" if all(say.finite(o) and o > CONVERGING for o in pointwise) else "do not both converge")
+        out.append(Conclusion("With the support radius growing as N^(1/2) the disordered SPH fit orders are "
+                              + say.prose(parts) + f": the pointwise operators that diverge at a fixed support "
+                              f"ratio {verdict} when the support outgrows the spacing.", GROWING_FIGURE,
+                              tuple(f"order_{op}_growing" for op in OPERATORS)))
     leaks = [r for r in rows if r["quantity"] == "mass_leak" and r.get("method") == "sph"
              and say.finite(r["value"])]
     for lap in sorted({r["sph.laplacian"] for r in leaks} - {"brookshaw"}):
@@ -266,17 +280,8 @@ def _disorder_section(results, norm, tol, factor, rows) -> Section:
             for d in levels:
                 at = [r for r in mine if r.scene["sph"]["disorder"] == d]
                 ns = sorted({_n(r) for r in at})
-                mean, lo, hi, floor = [], [], [], []
-                for n in ns:
-                    es = np.array([_err(r, op, norm) for r in at if _n(r) == n])
-                    es = es[np.isfinite(es)]
-                    m, half = _mean_ci(es)
-                    floor.append(factor * max((_roundoff(r, op) for r in at if _n(r) == n), default=0.0))
-                    mean.append(m)
-                    lo.append(m - half)
-                    hi.append(m + half)
-                    data.append({"laplacian": lap, "disorder": d, "N": n, "seeds": len(es), "mean error": m,
-                                 "ci95 half-width": half})
+                mean, lo, hi, floor, per_n = _over_seeds(at, ns, op, norm, factor)
+                data += [dict(laplacian=lap, disorder=d, **x) for x in per_n]
                 ser.append({"label": f"disorder {d:g}", "x": ns, "y": mean, "band": (lo, hi)})
                 spacing = [at[0].scene["domain"]["size"][0] / n for n in ns] if at else []
                 o = orders(spacing, mean, tol, floor)
@@ -298,8 +303,61 @@ def _disorder_section(results, norm, tol, factor, rows) -> Section:
                    figures=tuple(figs), tables=(Table("Observed orders by disorder", pd.DataFrame(table)),))
 
 
+def _growing_section(results, norm, tol, factor, rows) -> Section | None:
+    """SPH with the support radius H/L0 growing as N^(1/2) (groups ``support-growing*``): then the
+    smoothing error (H^2) and the discretisation error under disorder (L0^2 / H^4 for the nested
+    biharmonic, Quinlan, Basa and Lastiwka 2006) both fall, so the pointwise operators converge."""
+    runs = [r for r in results.runs if str(r.labels.get("group", "")).startswith(GROWING)]
+    if not runs:
+        return None
+    ns = sorted({_n(r) for r in runs})
+    ser, data, table = [], [], []
+    for op in OPERATORS:
+        mean, lo, hi, floor, per_n = _over_seeds(runs, ns, op, norm, factor)
+        first = {n: next(r for r in runs if _n(r) == n).scene["sph"] for n in ns}
+        data += [dict(operator=op, **{"support radius": first[x["N"]]["support_radius"],
+                                      "disorder": first[x["N"]]["disorder"]}, **x) for x in per_n]
+        ser.append({"label": op, "x": ns, "y": mean, "band": (lo, hi)})
+        o = orders([runs[0].scene["domain"]["size"][0] / n for n in ns], mean, tol, floor)
+        table.append({"operator": op, "fit order": o["fit"], "pairwise": ", ".join(f"{p:.2f}" for p in o["pairwise"]),
+                      "asymptotic": o["asymptotic"]})
+        rows.append(row(f"order_{op}_growing", o["fit"], None, note=_note(o, runs, factor),
+                        pending=all(r.pending for r in runs), method="sph"))
+    d = runs[0].scene["sph"]["disorder"]
+    return Section("Against N with the support growing as N^(1/2)",
+                   f"SPH (Brookshaw) at disorder {d:g}, the support radius in units of the spacing growing as "
+                   "N^(1/2) from the seed's 3.1 L0 at the coarsest N, several seeds per N: the smoothing / "
+                   "discretisation split of Quinlan, Basa and Lastiwka (2006), under which a standard SPH second "
+                   "derivative converges on disordered particles.",
+                   figures=(Figure(GROWING_FIGURE, figures.line_plot(
+                       ser, xlabel="particles per side N", ylabel=f"relative {norm} error", logx=True, logy=True,
+                       lines=_slopes(ser)), pd.DataFrame(data),
+                       "Mean over seeds, band: 95 % interval of the mean (Student t)."),),
+                   tables=(Table("Observed orders, support growing as N^(1/2)", pd.DataFrame(table)),))
+
+
+GROWING_FIGURE = "SPH error against N, support growing as N^(1/2)"
+
+
 def _disorder_figure(laplacian: str, op: str) -> str:
     return f"{_sph_name(laplacian)} {op} error against N, by disorder"
+
+
+def _over_seeds(runs, ns, op: str, norm: str, factor: float):
+    """Per N: the mean error over the runs (seeds) at that N, its 95 % interval (lo, hi), the round-off
+    floor of the fit, and a table row each."""
+    mean, lo, hi, floor, table = [], [], [], [], []
+    for n in ns:
+        at = [r for r in runs if _n(r) == n]
+        es = np.array([_err(r, op, norm) for r in at])
+        es = es[np.isfinite(es)]
+        m, half = _mean_ci(es)
+        mean.append(m)
+        lo.append(m - half)
+        hi.append(m + half)
+        floor.append(factor * max((_roundoff(r, op) for r in at), default=0.0))
+        table.append({"N": n, "seeds": len(es), "mean error": m, "ci95 half-width": half})
+    return mean, lo, hi, floor, table
 
 
 def _mean_ci(values: np.ndarray) -> tuple[float, float]:

@@ -2,9 +2,10 @@
 
 The tree holds the particles and their mirror images (``boundaries``); periodic axes
 use cKDTree's ``boxsize`` (a zero box length leaves an axis open, which is where the
-mirrors live). A pair is reported as (i, j, r, d): particle i, the particle j that the
-neighbour is or mirrors, their distance and the displacement from i to the neighbour
-(minimum image on periodic axes; consistent operators need the direction, ``gmls``).
+mirrors live). A pair is reported as (i, j, r): particle i, the particle j that the
+neighbour is or mirrors, and their distance (minimum image on periodic axes); on request also
+the displacement d from i to the neighbour (consistent operators need the direction, ``gmls``;
+Brookshaw's does not, and d would double the pairs' memory).
 Pairs of two particles appear in both orders; a pair with a mirror image appears
 once, from the particle's side, and its partner (j, mirror of i) is found on its own.
 A particle's own mirror images are kept: they count in the kernel sums of the
@@ -28,7 +29,7 @@ class Pairs:
     j: np.ndarray  # column particle (the owner of a mirror image)
     r: np.ndarray  # distance, > 0
     n: int         # rows: particles (targets, for ``cross``)
-    d: np.ndarray | None = None  # (pairs, 2) displacement x_neighbour - x_i (``find`` only)
+    d: np.ndarray | None = None  # (pairs, 2) displacement x_neighbour - x_i (``find`` on request)
 
     def __len__(self) -> int:
         return len(self.i)
@@ -54,8 +55,9 @@ def _minimum_image(d: np.ndarray, particles: Particles) -> np.ndarray:
     return d
 
 
-def find(particles: Particles, radius: float) -> Pairs:
-    """Every pair closer than ``radius``, mirror images folded onto their owners."""
+def find(particles: Particles, radius: float, displacements: bool = False) -> Pairs:
+    """Every pair closer than ``radius``, mirror images folded onto their owners (with their
+    displacements if asked)."""
     n = particles.n
     ext, own = _extended(particles, radius)
     tree = cKDTree(ext, boxsize=_box(particles))
@@ -69,7 +71,7 @@ def find(particles: Particles, radius: float) -> Pairs:
     i = np.concatenate([p, q[both]])
     j = np.concatenate([own[q], p[both]])
     r = np.concatenate([r, r[both]])
-    d = np.concatenate([d, -d[both]])
+    d = np.concatenate([d, -d[both]]) if displacements else None
     dtype = np.int32 if n < 2**31 else np.int64
     return Pairs(i.astype(dtype), j.astype(dtype), r, n, d)
 

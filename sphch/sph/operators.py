@@ -98,7 +98,7 @@ def lattice_stencil(kernel: Kernel, spacing: float, operator: str = "brookshaw")
 
 
 def assemble_particles(particles: Particles, kernel: Kernel, operator: str = "brookshaw") -> Assembly:
-    pairs = neighbours.find(particles, kernel.support)
+    pairs = neighbours.find(particles, kernel.support, displacements=_degree(operator) is not None)
     volume = particles_mod.shepard_volumes(particles, pairs, kernel)
     return Assembly(particles, kernel, pairs, volume, laplacian(operator, pairs, volume, kernel), operator)
 

@@ -1,8 +1,9 @@
 """The consistent SPH Laplacian (GMLS, ``sph.laplacian = 'gmls2' | 'gmls4'``) beside Brookshaw's.
 
 Independent values: closed-form Laplacians of polynomials and of smooth modes at the
-particles' own (disordered) positions, the lattice symbol, dense eigenvalues, the sparse LU
-solution, and the column sums of V L (zero for a conservative operator).
+particles' own (disordered) positions, the lattice symbol, dense eigenvalues (lap_bound's are
+checked for both operators in tests/test_sph_solver.py), the sparse LU solution, and the column
+sums of V L (zero for a conservative operator).
 """
 
 import math
@@ -116,18 +117,6 @@ def test_gmls_resolvent_solves_the_projected_system_by_gmres_and_lu_and_cg_is_re
         assert abs(V @ x - V @ r) < 1e-13 * abs(V @ r)
     with pytest.raises(ValueError, match=r"sph.solver = 'cg' needs a V-self-adjoint Laplacian.*'gmls"):
         sph.method.make_resolvent(asm, "cg")
-
-
-def test_gmls_lap_bound_is_the_spectral_radius():
-    for d in (0.0, 0.25):
-        sc = make_scene(domain={"size": [16.0, 12.0], "boundary": "free"},
-                        sph={"disorder": d, "laplacian": "gmls4"})
-        exact = np.abs(linalg.eigvals(operators.assemble(sc).laplacian.toarray())).max()
-        bound = sph.lap_bound(sc)
-        if d == 0:
-            assert bound == pytest.approx(exact, rel=1e-10)
-        else:
-            assert exact <= bound <= 1.02 * exact
 
 
 def test_an_unknown_laplacian_is_refused_with_the_allowed_values():

@@ -74,15 +74,14 @@ def test_gmres_that_cannot_converge_fails_clearly():
             kr(10.0, 20.0, np.random.default_rng(0).standard_normal(asm.particles.n))
 
 
+@pytest.mark.parametrize("laplacian", ["brookshaw", "gmls4"])
 @pytest.mark.parametrize("boundary", ["periodic", "free", "wall"])
-def test_lap_bound_is_the_spectral_radius_of_minus_l(boundary):
+def test_lap_bound_is_the_spectral_radius_of_minus_l(boundary, laplacian):
     extra = {"wall": {"contact_angle": 60.0}} if boundary == "wall" else {}
     for d in (0.0, 0.25):
-        sc = make_scene(domain={"size": [16.0, 12.0], "boundary": boundary}, sph={"disorder": d}, **extra)
-        asm = operators.assemble(sc)
-        s = np.sqrt(asm.volume)
-        sym = -(s[:, None] * asm.laplacian.toarray() / s[None, :])
-        exact = linalg.eigvalsh(0.5 * (sym + sym.T))[-1]
+        sc = make_scene(domain={"size": [16.0, 12.0], "boundary": boundary},
+                        sph={"disorder": d, "laplacian": laplacian}, **extra)
+        exact = np.abs(linalg.eigvals(operators.assemble(sc).laplacian.toarray())).max()
         bound = sph.lap_bound(sc)
         if d == 0:
             assert bound == pytest.approx(exact, rel=1e-10)

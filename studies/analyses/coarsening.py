@@ -1,6 +1,7 @@
 """Spinodal decomposition and coarsening (seed §3.1, Figs. 1-2): snapshots, Omega(t) with its
 power law, the structure factor's length l(t) with its power law and local exponent, and eq. (27)'s
-epsilon of every method against a reference method, both Omega ways."""
+epsilon of every method against a reference method, both Omega ways; for seed ensembles
+(``studies.ensemble``) the same as means over the seeds with their intervals."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from sphch import metrics
 from sphch.validation import Key, in_range
 
 from .. import conclusions as say
+from .. import ensemble as ens
 from .. import figures
 from .. import time_error
 from ..page import Conclusion, Figure, Page, Section, Table, quantities
@@ -27,16 +29,23 @@ OPTIONS = {
                           "max_epsilon_*_fit is always over the fit window", None),
     "theory": Key((int, float), -1 / 3, "the exponent drawn as a line (Lifshitz-Slyozov)", in_range(-2, 2)),
     "time_error": time_error.OPTION,
+    "ensemble_reference": Key(str, "spectral", "the method whose ensemble exponents every other ensemble's are "
+                              "compared with (their intervals' overlap)", None),
 }
 OMEGAS = (("omega_canny", "Canny edges (seed)"), ("omega_contour", "c = 1/2 contour length"))
 QUANTITIES = (*(f"{q}_{w}{s}" for w in ("canny", "contour") for q, s in (("exponent", ""), ("exponent", "_ci"),
-              ("max_epsilon", ""), ("max_epsilon", "_fit"))), "exponent_length", "exponent_length_ci", *HEALTH)
+              ("max_epsilon", ""), ("max_epsilon", "_fit"))), "exponent_length", "exponent_length_ci", *HEALTH,
+              *(f"ensemble_{q}{s}" for q in ("exponent_contour", "exponent_canny", "exponent_length", "t_sep",
+                                             "t_sep_difference", "max_epsilon_contour") for s in ("", "_ci")),
+              "ensemble_exponent_contour_overlap", "ensemble_exponent_length_overlap")
+# the separation time of an ensemble member: max c - min c first reaching this, between outputs
+SEPARATED = 0.5
 
 
 def build(study, results) -> Page:
     opts = study.options
     window = tuple(float(v) for v in opts["window"])
-    runs = results.runs
+    runs, ensembles = ens.split(results.runs)
     rows, sections = [], []
 
     png, data = figures.snapshot_grid([(label(r), r) for r in runs], [*opts["snapshots"], math.inf])
@@ -66,12 +75,17 @@ def build(study, results) -> Page:
 
     sections.append(_length_section(runs, window, -opts["theory"], rows))
     eps_window = tuple(float(v) for v in opts["epsilon_window"]) or window
-    sections.append(_epsilon_section(results, opts["reference"], window, eps_window, rows))
-    rows += health_rows(runs)
+    sections.append(_epsilon_section(results, runs, opts["reference"], window, eps_window, rows))
+    conclusions = _conclusions(runs, opts, window, eps_window, rows)
+    if ensembles:
+        section, conclusion = _ensemble_section(results, ensembles, opts, window, eps_window, rows)
+        sections.append(section)
+        conclusions.append(conclusion)
+    rows += health_rows(results.runs)
     sections.append(Section("Conservation and cost", "Mass drift is max |m(t) - m(0)| / m(0); energy rises "
                             "count the output intervals over which the discrete energy grew.",
-                            tables=(Table("Per run", health_table(runs)),)))
-    return Page(tuple(sections), quantities(rows), tuple(_conclusions(runs, opts, window, eps_window, rows)))
+                            tables=(Table("Per run", health_table(results.runs)),)))
+    return Page(tuple(sections), quantities(rows), tuple(conclusions))
 
 
 def _fitted(rows, quantity, run, t, v, window, **columns) -> dict:
@@ -211,8 +225,7 @@ def _theory_line(ser, window, slope) -> list[dict]:
     return []
 
 
-def _epsilon_section(results, reference, window, eps_window, rows) -> Section:
-    runs = results.runs
+def _epsilon_section(results, runs, reference, window, eps_window, rows) -> Section:
     refs = [r for r in runs if r.method == reference]
     ref = refs[0] if refs else None
     figs, text = [], (f"epsilon(t) = (Omega - Omega_{reference})^2 / Omega_{reference}^2 (seed eq. 27) over the "
@@ -280,3 +293,179 @@ def _epsilon_with_time_error(results, run, ref, name, window):
             if j.size:
                 err[i] = abs(eps[i] - metrics.epsilon(ta[j[:1]], tb[j[:1]])[0])
     return t, eps, err
+
+
+# what each ensemble member contributes: quantity -> the series it is measured on (None: not a fit)
+MEMBER = {"exponent_contour": "omega_contour", "exponent_canny": "omega_canny", "exponent_length": "length_sk",
+          "t_sep": None, "t_sep_difference": None, "max_epsilon_contour": None}
+PAIRED = ("t_sep_difference", "max_epsilon_contour")  # against the reference member: none of its own
+
+
+def _member(run, ref, window, eps_window) -> dict:
+    """The quantities of one ensemble member: its three fitted exponents, its separation time, and against
+    the reference method's member of the same seed (the same initial field, so the seeds' spread drops
+    out) its separation time's relative difference and its max epsilon (NaN where not measured)."""
+    out = dict.fromkeys(MEMBER, math.nan)
+    if not run.has_data:
+        return out
+    for q, name in MEMBER.items():
+        if name is not None:
+            t, v = series(run, name)
+            out[q] = metrics.power_law(t, v, window)["exponent"]
+    out["t_sep"] = _t_sep(run)
+    if ref is not None and ref is not run and ref.has_data:
+        out["t_sep_difference"] = out["t_sep"] / _t_sep(ref) - 1.0
+        out["max_epsilon_contour"] = max_epsilon(run, ref, "omega_contour", eps_window)
+    return out
+
+
+def _t_sep(run) -> float:
+    t, hi = series(run, "c_max")
+    _, lo = series(run, "c_min")
+    return metrics.first_crossing(t, hi - lo, SEPARATED)
+
+
+def _twin(results, run):
+    """The compared single run computed from the same task as this member (seed 1 is usually both), if it
+    has a tight rerun: its time error stands for the ensemble's."""
+    return next((r for r in results.runs if r.task.key == run.task.key and results.rerun(r) is not None), None)
+
+
+def _ensemble_time_error(results, e, refs, window, eps_window) -> dict:
+    """quantity -> time-error columns, from the first member that has a twin with a tight rerun."""
+    for r in e.runs:
+        twin = _twin(results, r)
+        if twin is None:
+            continue
+        ref = refs.get(r.labels.get("initial.seed"))
+        ref_twin = _twin(results, ref) if ref is not None else None
+        tight, tight_ref = results.rerun(twin), results.rerun(ref_twin) if ref_twin is not None else None
+        if not tight.has_data:
+            return {q: time_error.fields(math.nan, math.nan) for q in MEMBER}
+        own = _member(twin, ref_twin, window, eps_window)
+        other = _member(tight, tight_ref or ref_twin, window, eps_window)
+        return {q: time_error.fields(own[q], abs(own[q] - other[q])) for q in MEMBER}
+    return {}
+
+
+def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tuple[Section, Conclusion]:
+    ref_method = opts["reference"]
+    refs = {r.labels.get("initial.seed"): r for e in ensembles if e.method == ref_method for r in e.runs}
+    summary, members, stats, bands = [], [], {}, {n: [] for n in ("omega_contour", "length_sk", "epsilon")}
+    for e in ensembles:
+        name = label(e.runs[0], omit=ens.SEEDS)
+        per = [_member(r, refs.get(r.labels.get("initial.seed")), window, eps_window) for r in e.runs]
+        members += [{"ensemble": name, "seed": label(r, omit=tuple(k for k in r.labels if k not in ens.SEEDS))
+                     .split(" ", 1)[-1], "status": r.status_text(), **m} for r, m in zip(e.runs, per)]
+        errors = _ensemble_time_error(results, e, refs, window, eps_window)
+        bad = [r for r in e.runs if not r.has_data]
+        note = f"{len(bad)} of {len(e.runs)} seeds without data: {bad[0].status_text()}" if bad else ""
+        labels = {k: v for k, v in e.labels.items() if k != "scene"}
+        stats[name] = {}
+        entry = {"ensemble": name, "seeds": len(e.runs) - len(bad)}
+        for q in MEMBER:
+            got = ens.interval([m[q] for m in per])
+            stats[name][q] = got
+            if q in PAIRED and e.method == ref_method:
+                continue
+            rows.append(row(f"ensemble_{q}", got["mean"], note=note, seeds=got["n"], **labels,
+                            **errors.get(q, {})))
+            rows.append(row(f"ensemble_{q}_ci", got["half"], note=note, seeds=got["n"], **labels))
+            entry[q] = got["mean"]
+            entry[f"{q} ±"] = got["half"]
+        summary.append(entry)
+        for n in ("omega_contour", "length_sk"):
+            t, mean, lo, hi = ens.band([series(r, n) for r in e.runs if r.has_data])
+            bands[n].append({"label": f"{name} ({entry['seeds']} seeds)", "x": t, "y": mean, "band": (lo, hi)})
+        if e.method != ref_method:
+            pairs = [(r, refs.get(r.labels.get("initial.seed"))) for r in e.runs]
+            eps = [(t, metrics.epsilon(a, b)) for t, a, b in
+                   (aligned(r, ref, "omega_contour", window) for r, ref in pairs
+                    if ref is not None and r.has_data and ref.has_data)]
+            t, mean, lo, hi = ens.band(eps)
+            bands["epsilon"].append({"label": name, "x": t, "y": mean, "band": (np.maximum(lo, mean * 1e-3), hi)})
+    ref_name, overlaps = _overlaps(ensembles, stats, opts["ensemble_reference"], rows)
+    theory = opts["theory"]
+    notes = status_notes([r for e in ensembles for r in e.runs])
+    local = [dict(zip(("label", "x", "y"), (s["label"], *local_exponent(s["x"], s["y"])))) for s in bands["length_sk"]]
+    figs = (Figure("Ensemble mean of Omega(t), c = 1/2 contour length", figures.line_plot(
+                bands["omega_contour"], xlabel="t", ylabel="Omega", logx=True, logy=True,
+                lines=_theory_line(bands["omega_contour"], window, theory), notes=notes),
+                _band_table(bands["omega_contour"], "omega_contour"),
+                f"Band: the 95 % t-interval of the mean over the seeds; dashed: slope {theory:.3f}."),
+            Figure("Ensemble mean of l(t) = 2 pi / k_1", figures.line_plot(
+                bands["length_sk"], xlabel="t", ylabel="l", logx=True, logy=True,
+                lines=_theory_line(bands["length_sk"], window, -theory), notes=notes),
+                _band_table(bands["length_sk"], "length_sk"),
+                f"Band: the 95 % t-interval of the mean over the seeds; dashed: slope {-theory:.3f}."),
+            Figure("Local exponent of the ensemble mean of l", figures.line_plot(
+                local, xlabel="t", ylabel="d ln l / d ln t", logx=True, notes=notes),
+                pd.DataFrame([{"ensemble": s["label"], "t": a, "local exponent": b}
+                              for s in local for a, b in zip(s["x"], s["y"])]), f"Between successive outputs of the mean; {-theory:.3f} is Lifshitz-Slyozov."),
+            Figure(f"Ensemble mean of epsilon(t) against {ref_method} of the same seed", figures.line_plot(
+                bands["epsilon"], xlabel="t", ylabel="epsilon", logx=True, logy=True, notes=notes),
+                _band_table(bands["epsilon"], "epsilon"), "Band: the 95 % t-interval of the mean over the seeds."))
+    text = (f"Every method from the same {max(len(e.runs) for e in ensembles)} initial fields (the noise's seed; "
+            f"docs/studies.md#ensembles): each quantity of the runs above, measured on every seed, and its mean "
+            f"with the 95 % Student-t interval of the mean. The exponents are fitted over t in [{window[0]:g}, "
+            f"{window[1]:g}]; t_sep is the first time max c - min c reaches {SEPARATED} (linear between outputs, "
+            f"so resolved only to their spacing); t_sep_difference is its relative difference from the {ref_method} "
+            f"run of the same seed and max epsilon is over t in [{eps_window[0]:g}, {eps_window[1]:g}] against that "
+            f"run (the same initial field: the seeds' own spread drops out of both). Overlap: |mean - mean of {opts['ensemble_reference']}| "
+            f"over the sum of both half-widths, at most 1 where the two intervals overlap. The time error of each "
+            f"mean is that of the ensemble's member that has a tight rerun (seed 1, the single run above).")
+    section = Section("Seed ensembles", text, figures=figs,
+                      tables=(Table("Means over the seeds, with the half-widths of their 95 % intervals",
+                                    pd.DataFrame(summary)),
+                              Table("Every member", pd.DataFrame(members))))
+    return section, _ensemble_conclusion(stats, overlaps, ref_name, ref_method, window)
+
+
+def _band_table(series, name) -> pd.DataFrame:
+    return pd.DataFrame([{"ensemble": s["label"], "t": t, name: y, "low": a, "high": b}
+                         for s in series for t, y, a, b in zip(s["x"], s["y"], *s["band"])])
+
+
+def _overlaps(ensembles, stats, reference, rows) -> tuple[str | None, dict]:
+    """The reference method's first ensemble, and each other ensemble's exponent intervals against its."""
+    ref = next((e for e in ensembles if e.method == reference), None)
+    if ref is None:
+        return None, {}
+    ref_name = label(ref.runs[0], omit=ens.SEEDS)
+    out = {}
+    for e in ensembles:
+        name = label(e.runs[0], omit=ens.SEEDS)
+        if e is ref:
+            continue
+        labels = {k: v for k, v in e.labels.items() if k != "scene"}
+        for q in ("exponent_contour", "exponent_length"):
+            v = ens.overlap(stats[name][q], stats[ref_name][q])
+            rows.append(row(f"ensemble_{q}_overlap", v, seeds=stats[name][q]["n"], **labels))
+            out[(name, q)] = v
+    return ref_name, out
+
+
+def _ensemble_conclusion(stats, overlaps, ref, paired_with, window) -> Conclusion:
+    def pm(q):
+        return "; ".join(f"{n} {s[q]['mean']:.3f} ± {s[q]['half']:.3f}" for n, s in stats.items()
+                         if math.isfinite(s[q]["mean"]))
+
+    n = max((s["exponent_contour"]["n"] for s in stats.values()), default=0)
+    text = (f"Over {n} seeds (mean ± 95 % interval), t in [{window[0]:g}, {window[1]:g}]: the contour length's "
+            f"exponent {pm('exponent_contour')}. The structure factor length's: {pm('exponent_length')}.")
+    diffs = [f"{n} {100 * d['mean']:+.2f} ± {100 * d['half']:.2f} %" for n, s in stats.items()
+             if math.isfinite((d := s["t_sep_difference"])["mean"])]
+    if diffs:
+        text += f" Separation time against {paired_with} of the same seed: " + "; ".join(diffs) + "."
+    for q, what in (("exponent_contour", "contour-length exponent"), ("exponent_length", "length exponent")):
+        if not overlaps:
+            continue
+        apart = [(name, v) for (name, qq), v in overlaps.items() if qq == q and not v <= 1]
+        if apart:
+            text += (f" The {what} of " + say.prose(
+                [f"{name} differs from {ref}'s by {abs(stats[name][q]['mean'] - stats[ref][q]['mean']):.3f} "
+                 f"({v:.2g} times the two half-widths)" for name, v in apart]) + ".")
+        else:
+            text += f" Every {what} interval overlaps {ref}'s."
+    return Conclusion(text, "Ensemble mean of Omega(t), c = 1/2 contour length",
+                      ("ensemble_exponent_contour", "ensemble_exponent_length", "ensemble_exponent_contour_overlap"))

@@ -11,7 +11,7 @@ STUDY_FLAGS ?=
 # Sweeps parallelise by process; BLAS threads on 1e4-element vectors only add overhead.
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: study test bench slow clean
+.PHONY: study study-full test bench slow clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (set PYTHON=...)"; exit 1; }
@@ -24,6 +24,11 @@ $(STAMP): pyproject.toml
 # inputs changed and $(REPORTS)/index.html; `sphch check $(REPORTS)` gates on the results.
 study: $(STAMP)
 	$(BIN)/sphch study-all --out $(REPORTS) $(STUDY_FLAGS)
+
+# The large tier (--tier large): big boxes and seed ensembles, hours of CPU; give it a cluster with
+# STUDY_FLAGS="--scheduler tcp://host:8786". Its pages go to $(REPORTS)/large, with their own store.
+study-full: $(STAMP)
+	$(BIN)/sphch study-all --tier large --out $(REPORTS)/large $(STUDY_FLAGS)
 
 # Includes the reduced variant of every study with its gates (tests/test_studies_reduced.py). The
 # tests run in TEST_WORKERS processes; those that read the reduced studies share one (pytest-xdist's

@@ -41,7 +41,7 @@ def studies_hash() -> str:
 
 def page_digest(study: Study, outcome: Outcome) -> str:
     keys = [t.key for t in study.tasks]
-    ident = {"spec": study.raw, "reduced": study.reduced, "keys": keys,
+    ident = {"spec": study.raw, "tier": study.tier, "keys": keys,
              "transient": {k: outcome.transient[k]["reason"] for k in keys if k in outcome.transient},
              "studies": studies_hash(), "git": provenance.git_commit()}
     return hashlib.sha256(canonical(ident).encode()).hexdigest()
@@ -63,7 +63,7 @@ def run(studies: list[Study], out: Path, *, scheduler: str | None = None, worker
         else:
             results = Results(study.tasks, store, outcome.transient)
             page = analyse(study, results)
-            gates = gate_eval.evaluate(study.gates, page.quantities, study.reduced)
+            gates = gate_eval.evaluate(study.gates, page.quantities, study.tier)
             meta = report.write_study(out, study, page, gates, results.table(), digest)
             log(f"{study.name}: wrote {out / (study.name + '.html')}")
         log(f"  runs {meta['counts']}, gates {meta['gate_counts']}")

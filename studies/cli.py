@@ -28,14 +28,19 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="reports", help="report folder (default: reports)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler to use instead of a local cluster")
     p.add_argument("--workers", type=_workers, help="local cluster size (default: one per CPU, 1 thread each)")
-    p.add_argument("--reduced", action="store_true", help="the specs' reduced variants (what `make test` runs)")
+    tier = p.add_mutually_exclusive_group()
+    tier.add_argument("--reduced", action="store_const", const="reduced", dest="tier",
+                      help="the specs' reduced variants (what `make test` runs); same as --tier reduced")
+    tier.add_argument("--tier", choices=("reduced", "full", "large"), default="full",
+                      help="which variant of the specs: reduced (make test), full (the specs as written, make "
+                           "study; the default) or large (big boxes and ensembles, make study-full)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def cmd_study(args) -> int:
     from . import build, spec
 
-    studies = [spec.load(s, reduced=args.reduced) for s in args.specs]
+    studies = [spec.load(s, tier=args.tier) for s in args.specs]
     _check_distinct(studies)
     build.run(studies, Path(args.out), scheduler=args.scheduler, workers=args.workers,
               progress=not args.no_progress)

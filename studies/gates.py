@@ -30,12 +30,13 @@ from .spec import Gate
 REDUCE = {"max": max, "min": min, "mean": lambda v: sum(v) / len(v)}
 
 
-def applies(gate: Gate, reduced: bool) -> bool:
-    return gate.mode == "both" or gate.mode == ("reduced" if reduced else "full")
+def applies(gate: Gate, tier: str) -> bool:
+    """Whether the gate applies to a study of this tier ('reduced', 'full', 'large'; 'both' is every tier)."""
+    return gate.mode in ("both", tier)
 
 
-def evaluate(gates, quantities: pd.DataFrame, reduced: bool) -> list[dict]:
-    return [_one(g, quantities) for g in gates if applies(g, reduced)]
+def evaluate(gates, quantities: pd.DataFrame, tier: str) -> list[dict]:
+    return [_one(g, quantities) for g in gates if applies(g, tier)]
 
 
 def _one(g: Gate, q: pd.DataFrame) -> dict:

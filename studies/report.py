@@ -111,7 +111,7 @@ def write_study(out: Path, study: Study, page: Page, gates: list[dict], runs: pd
             ("pending" if "pending" in gate_counts else "pass"),
             "invariant_counts": inv_counts, "cost_s": cost, "wall_s": wall, "estimate_s": study.estimate_s,
             "generated": prov["date"], "digest": digest,
-            "reduced": study.reduced, "conclusions": [c.text for c in page.conclusions],
+            "reduced": study.reduced, "tier": study.tier, "conclusions": [c.text for c in page.conclusions],
             "scenes": sorted({t.labels["scene"] for t in study.tasks}),
             "per_cost": [{"scene": c["scene"], "text": c["text"], "figure_id": c["figure_id"]}
                          for c in linked_conclusions(page, gates) if c["scene"]]}
@@ -163,7 +163,7 @@ class _StudyView:
 
     def __init__(self, study: Study):
         self.name, self.display_title, self.description = study.name, study.display_title, study.description
-        self.reduced, self.estimate_s = study.reduced, study.estimate_s
+        self.tier, self.estimate_s = study.tier, study.estimate_s
         self.source_name = Path(study.source).name
 
 

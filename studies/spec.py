@@ -11,7 +11,11 @@ A spec has four parts (see ``studies/specs/*.toml`` and ``sphch study --help``):
 - ``[[gates]]``: expectations on the quantities the analysis computes;
 - ``[reduced]``: the small variant ``make test`` runs: overrides for every group,
   replacement sweep lists, groups to drop, analysis options, and per group
-  (``[reduced.runs.NAME]``) its own methods, overrides and sweep lists.
+  (``[reduced.runs.NAME]``) its own methods, overrides and sweep lists;
+- ``[large]``: the large tier ``make study-full`` runs (big boxes, on a cluster), in the same form.
+
+A spec loads as one *tier*: ``reduced``, ``full`` (the spec as written: ``make study``) or
+``large``; the two variant sections are applied on top of the full spec.
 
 Every key is declared once below with ``sphch.scene.Key`` and checked by the same
 ``check_table`` as scene keys; each run's scene is built and validated when the
@@ -121,24 +125,26 @@ GATE = {
     "op": Key(str, REQUIRED, "'<=', '>=' or 'within' (|value - bound| <= tol)", one_of("<=", ">=", "within")),
     "bound": Key((int, float), REQUIRED, "the bound", in_range(None, None)),
     "tol": Key((int, float), None, "the half-width of 'within'", in_range(0, None)),
-    "mode": Key(str, "both", "'full', 'reduced' or 'both': which variant the gate applies to",
-                one_of("full", "reduced", "both")),
+    "mode": Key(str, "both", "'full', 'reduced', 'large' or 'both' (every tier): which tier the gate applies to",
+                one_of("full", "reduced", "large", "both")),
 }
 REDUCED = {
     "set": Key(dict, {}, "scene overrides applied to every group after its own", _dotted),
     "params": Key(dict, {}, "task parameters replaced in every group that has them", None),
     "sweep": Key(dict, {}, "sweep lists replacing those of the same key in every group",
                  _both(_sweep, _dotted)),
-    "drop": Key(list, [], "groups left out of the reduced variant", None),
+    "drop": Key(list, [], "groups left out of the variant", None),
     "runs": Key(dict, {}, "per group: {NAME = {methods, set, sweep}}, applied after the keys above", None),
-    "options": Key(dict, {}, "analysis options replaced in the reduced variant", None),
+    "options": Key(dict, {}, "analysis options replaced in the variant", None),
 }
 REDUCED_RUN = {
-    "methods": Key(list, None, "the methods the group runs in the reduced variant", _methods),
+    "methods": Key(list, None, "the methods the group runs in the variant", _methods),
     "set": Key(dict, {}, "scene overrides of this group", _dotted),
     "sweep": Key(dict, {}, "sweep lists of this group replaced", _both(_sweep, _dotted)),
 }
-TOP = {"study", "runs", "gates", "reduced"}
+VARIANTS = ("reduced", "large")  # the sections applied on top of the full spec, one per tier
+TIERS = ("reduced", "full", "large")
+TOP = {"study", "runs", "gates", *VARIANTS}
 
 
 @dataclass(frozen=True)
@@ -164,13 +170,17 @@ class Study:
     options: dict
     tasks: tuple[Task, ...]
     gates: tuple[Gate, ...]
-    reduced: bool
+    tier: str
     source: str
     raw: dict
 
     @property
+    def reduced(self) -> bool:
+        return self.tier == "reduced"
+
+    @property
     def display_title(self) -> str:
-        return self.title + (" (reduced)" if self.reduced else "")
+        return self.title + ("" if self.tier == "full" else f" ({self.tier})")
 
 
 def find(spec: str) -> Path:
@@ -185,7 +195,7 @@ def shipped() -> list[Path]:
     return sorted(SPECS.glob("*.toml"))
 
 
-def load(spec: str | Path, reduced: bool = False) -> Study:
+def load(spec: str | Path, reduced: bool = False, tier: str | None = None) -> Study:
     path = find(str(spec))
     try:
         raw = tomllib.loads(path.read_text())
@@ -194,17 +204,21 @@ def load(spec: str | Path, reduced: bool = False) -> Study:
         raise SpecError(f"study spec not found: {path} (shipped: {known})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise SpecError(f"{path}: not valid TOML: {exc}") from None
-    return validate(raw, path, reduced)
+    return validate(raw, path, reduced, tier)
 
 
-def validate(raw: Any, path: Path, reduced: bool = False) -> Study:
+def validate(raw: Any, path: Path, reduced: bool = False, tier: str | None = None) -> Study:
+    """The spec as one tier (``tier``; default 'reduced' if ``reduced``, else 'full')."""
+    tier = tier or ("reduced" if reduced else "full")
+    if tier not in TIERS:
+        raise SpecError(f"tier {tier!r}: allowed are {', '.join(TIERS)}")
     if not isinstance(raw, dict):
         raise SpecError(f"{path}: a study spec is a table")
     unknown = sorted(set(raw) - TOP)
     if unknown:
-        raise SpecError(f"unknown section [{unknown[0]}]; allowed: [study], [[runs]], [[gates]], [reduced]")
+        raise SpecError(f"unknown section [{unknown[0]}]; allowed: [study], [[runs]], [[gates]], [reduced], [large]")
     study = check_table("study", STUDY, raw.get("study", {}))
-    red = check_table("reduced", REDUCED, raw.get("reduced", {}))
+    variants = {v: check_table(v, REDUCED, raw.get(v, {})) for v in VARIANTS}
     runs = _tables(raw, "runs")
     if not runs:
         raise SpecError("runs: a spec needs at least one [[runs]] group")
@@ -213,30 +227,32 @@ def validate(raw: Any, path: Path, reduced: bool = False) -> Study:
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
         raise SpecError(f"runs.name = {dup!r}: allowed are distinct group names")
-    for d in [*red["drop"], *red["runs"]]:
-        if d not in names:
-            raise SpecError(f"reduced.drop / reduced.runs name {d!r}: allowed are group names: {', '.join(names)}")
-    red["runs"] = {g: check_table(f"reduced.runs.{g}", REDUCED_RUN, v) for g, v in red["runs"].items()}
+    for v, var in variants.items():
+        for d in [*var["drop"], *var["runs"]]:
+            if d not in names:
+                raise SpecError(f"{v}.drop / {v}.runs name {d!r}: allowed are group names: {', '.join(names)}")
+        var["runs"] = {g: check_table(f"{v}.runs.{g}", REDUCED_RUN, x) for g, x in var["runs"].items()}
+    red = variants.get(tier)
     gates = tuple(_gate(i, g) for i, g in enumerate(_tables(raw, "gates")))
     known = analysis_quantities(study["analysis"])
     for i, g in enumerate(gates):
         if g.quantity not in known:
             raise SpecError(f"gates[{i}].quantity = {g.quantity!r}: allowed are the quantities analysis "
                             f"{study['analysis']!r} computes: {', '.join(sorted(known))}")
-    options = _options(study["analysis"], dict(study["options"], **(red["options"] if reduced else {})))
+    options = _options(study["analysis"], dict(study["options"], **(red["options"] if red else {})))
     tasks = []
     for i, g in enumerate(groups):
-        if reduced and g["name"] in red["drop"]:
+        if red and g["name"] in red["drop"]:
             continue
-        tasks += _expand(f"runs[{i}]", g, red if reduced else None, path)
+        tasks += _expand(f"runs[{i}]", g, red, path)
     if not tasks:
-        raise SpecError("reduced.drop: the reduced variant leaves no runs")
+        raise SpecError(f"{tier}.drop: the {tier} variant leaves no runs")
     try:
         tasks += time_error.reruns(tasks, options.get("time_error", {}), names)
     except SceneError as exc:
         raise SpecError(str(exc)) from None
     return Study(study["name"], study["title"], study["description"], study["analysis"],
-                 float(study["estimate_s"]), options, tuple(tasks), gates, reduced, str(path), raw)
+                 float(study["estimate_s"]), options, tuple(tasks), gates, tier, str(path), raw)
 
 
 def _tables(raw: dict, name: str) -> list:

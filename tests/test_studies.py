@@ -24,10 +24,11 @@ from .conftest import operator_spec, write_spec
 
 
 @pytest.mark.parametrize("path", specs.shipped(), ids=lambda p: p.stem)
-def test_every_shipped_spec_loads_full_and_reduced(path):
-    full, red = specs.load(path), specs.load(path, reduced=True)
-    assert full.name == path.stem.replace("_", "-") and full.tasks and red.tasks
+def test_every_shipped_spec_loads_in_every_tier(path):
+    full, red, large = specs.load(path), specs.load(path, reduced=True), specs.load(path, tier="large")
+    assert full.name == path.stem.replace("_", "-") and full.tasks and red.tasks and large.tasks
     assert len({t.key for t in red.tasks}) <= len({t.key for t in full.tasks})
+    assert (red.tier, full.tier, large.tier) == ("reduced", "full", "large")
     for t in full.tasks:
         assert t.params["method"] in t.labels["method"]
 
@@ -119,24 +120,27 @@ def test_gates_pass_fail_pend_and_report_their_margin():
         {"quantity": "q", "value": math.nan, "method": "c", "note": "diverged at t = 3"},
         {"quantity": "q", "value": math.nan, "method": "d", "pending": True, "note": "not loadable"},
     ])
-    (g,) = gate_eval.evaluate([_gate(where={"method": "b"})], q, reduced=False)
+    (g,) = gate_eval.evaluate([_gate(where={"method": "b"})], q, tier="full")
     assert g["status"] == "pass" and g["value"] == 0.75 and g["margin"] == pytest.approx(0.25)
-    (g,) = gate_eval.evaluate([_gate(where={"method": "b"}, op=">=")], q, reduced=False)
+    (g,) = gate_eval.evaluate([_gate(where={"method": "b"}, op=">=")], q, tier="full")
     assert g["status"] == "fail" and g["margin"] == pytest.approx(-0.25)
     (g,) = gate_eval.evaluate([_gate(op="within", bound=0.5, tol=0.2, reduce="mean",
-                                     where={"method": "a"})], q, reduced=False)
+                                     where={"method": "a"})], q, tier="full")
     assert g["status"] == "fail" and g["margin"] == pytest.approx(0.2 - 0.25)
     two = q[q["method"].isin(["a", "b"])]
-    (g,) = gate_eval.evaluate([_gate(op="within", bound=0.4, tol=0.2, reduce="worst")], two, reduced=False)
+    (g,) = gate_eval.evaluate([_gate(op="within", bound=0.4, tol=0.2, reduce="worst")], two, tier="full")
     assert g["status"] == "fail" and g["value"] == 0.75 and g["margin"] == pytest.approx(0.2 - 0.35)
-    (g,) = gate_eval.evaluate([_gate(op=">=", bound=0.2, reduce="worst")], two, reduced=False)
+    (g,) = gate_eval.evaluate([_gate(op=">=", bound=0.2, reduce="worst")], two, tier="full")
     assert g["status"] == "pass" and g["value"] == 0.25 and g["margin"] == pytest.approx(0.05)
-    (g,) = gate_eval.evaluate([_gate()], q, reduced=False)  # c has no value: the gate fails, saying why
+    (g,) = gate_eval.evaluate([_gate()], q, tier="full")  # c has no value: the gate fails, saying why
     assert g["status"] == "fail" and "diverged at t = 3" in g["note"]
-    (g,) = gate_eval.evaluate([_gate(where={"method": "d"})], q, reduced=False)
+    (g,) = gate_eval.evaluate([_gate(where={"method": "d"})], q, tier="full")
     assert g["status"] == "pending" and "not loadable" in g["note"]
-    assert gate_eval.evaluate([_gate(mode="full")], q, reduced=True) == []
-    (g,) = gate_eval.evaluate([_gate(quantity="nothing")], q, reduced=False)
+    assert gate_eval.evaluate([_gate(mode="full")], q, tier="reduced") == []
+    assert gate_eval.evaluate([_gate(mode="large")], q, tier="full") == []
+    assert len(gate_eval.evaluate([_gate(mode="large")], q, tier="large")) == 1
+    assert len(gate_eval.evaluate([_gate(mode="both")], q, tier="large")) == 1
+    (g,) = gate_eval.evaluate([_gate(quantity="nothing")], q, tier="full")
     assert g["status"] == "fail" and "no rows" in g["note"]
 
 
@@ -199,6 +203,25 @@ def test_a_failed_gate_makes_the_study_command_exit_1_and_print_it_last(tmp_path
     out = subprocess.run([sys.executable, "-m", "sphch.cli", "study", str(ok), "--out", str(tmp_path / "o"),
                           "--workers", "1", "--no-progress"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_the_large_tier_applies_its_section_and_its_gates(tmp_path):
+    large = ("[large]\nset = { 'domain.size' = [32, 32] }\nsweep = { 'domain.spacing' = [1.0] }\n"
+             "[[gates]]\nname = 'large only'\nkind = 'accuracy'\nquantity = 'max_error_laplacian'\n"
+             "op = '<='\nbound = -1\nmode = 'large'\n")
+    p = write_spec(tmp_path, operator_spec('"domain.spacing" = [2.0, 1.0]', extra=large))
+    study = specs.load(p, tier="large")
+    assert [t.params["scene"]["domain"]["size"] for t in study.tasks] == [[32, 32]]
+    assert len(specs.load(p).tasks) == 2
+    cmd = [sys.executable, "-m", "sphch.cli", "study", str(p), "--workers", "1", "--no-progress"]
+    out = subprocess.run([*cmd, "--out", str(tmp_path / "f")], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr  # the large tier's gate does not apply
+    out = subprocess.run([*cmd, "--tier", "large", "--out", str(tmp_path / "l")], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 1 and "large only" in out.stdout, out.stdout + out.stderr
+    assert "(large)" in (tmp_path / "l" / "t.html").read_text()
+    with pytest.raises(specs.SpecError, match="tier 'huge'"):
+        specs.load(p, tier="huge")
 
 
 def test_a_key_changes_with_the_version_of_a_numerical_library(paper_periodic, monkeypatch):

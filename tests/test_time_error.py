@@ -49,7 +49,8 @@ GATE = Gate("max epsilon against fd, spectral", "accuracy", "max_epsilon_contour
 
 def epsilon_page(rel, tight_rel):
     rows = []
-    section = coarsening._epsilon_section(fake_results(rel, tight_rel), "fd", (100, 400), (100, 400), rows)
+    results = fake_results(rel, tight_rel)
+    section = coarsening._epsilon_section(results, results.runs, "fd", (100, 400), (100, 400), rows)
     q = next(r for r in rows if r["quantity"] == "max_epsilon_contour")
     return q, rows, section
 
@@ -59,7 +60,7 @@ def test_an_epsilon_the_time_error_dominates_is_marked_and_fails_its_gate_though
     q, rows, section = epsilon_page(0.01, 0.002)
     assert q["value"] == pytest.approx(1e-4) and q["time_error"] == pytest.approx(1e-4 - 4e-6)
     assert q["time_verdict"] == time_error.DOMINATED
-    [g] = gate_eval.evaluate([GATE], quantities(rows), reduced=False)
+    [g] = gate_eval.evaluate([GATE], quantities(rows), tier="full")
     assert g["margin"] > 0 and g["status"] == "fail" and g["note"].startswith(time_error.DOMINATED)
     assert g["time_error"] == pytest.approx(q["time_error"])
     assert "time_error" in section.figures[0].data.columns
@@ -72,7 +73,7 @@ def test_an_epsilon_above_its_time_error_is_a_method_difference_and_its_gate_pas
     # the tight reruns give (0.0099)^2 = 9.8e-5: the time error 2e-6 is far below a third of 1e-4
     q, rows, _ = epsilon_page(0.01, 0.0099)
     assert q["time_error"] == pytest.approx(1e-4 - 0.0099 ** 2) and q["time_verdict"] == time_error.RESOLVED
-    [g] = gate_eval.evaluate([GATE], quantities(rows), reduced=False)
+    [g] = gate_eval.evaluate([GATE], quantities(rows), tier="full")
     assert g["status"] == "pass" and g["note"] == ""
 
 
@@ -81,16 +82,16 @@ def test_a_rerun_without_data_leaves_the_time_error_not_measured_and_the_gate_fa
     tight = results.rerun(results.runs[1])
     tight.has_data, tight.ok = False, False
     rows = []
-    coarsening._epsilon_section(results, "fd", (100, 400), (100, 400), rows)
+    coarsening._epsilon_section(results, results.runs, "fd", (100, 400), (100, 400), rows)
     q = next(r for r in rows if r["quantity"] == "max_epsilon_contour")
     assert math.isnan(q["time_error"]) and q["time_verdict"] == time_error.NOT_MEASURED
-    [g] = gate_eval.evaluate([GATE], quantities(rows), reduced=False)
+    [g] = gate_eval.evaluate([GATE], quantities(rows), tier="full")
     assert g["status"] == "fail"
 
 
 def test_rows_without_a_time_error_are_gated_on_their_value_alone():
     rows = quantities([{"quantity": "max_epsilon_contour", "value": 0.01, "method": "spectral"}])
-    [g] = gate_eval.evaluate([GATE], rows, reduced=False)
+    [g] = gate_eval.evaluate([GATE], rows, tier="full")
     assert g["status"] == "pass"
 
 

@@ -69,7 +69,8 @@ def _value(g: dict) -> str:
 def cmd_study_all(args) -> int:
     from . import spec
 
-    args.specs = [str(p) for p in spec.shipped()]
+    # the large tier is what a spec's [large] says; a spec without one has nothing more to show there
+    args.specs = [str(p) for p in spec.shipped() if args.tier != "large" or spec.has_section(p, "large")]
     return cmd_study(args)
 
 

@@ -195,6 +195,10 @@ def shipped() -> list[Path]:
     return sorted(SPECS.glob("*.toml"))
 
 
+def has_section(path: Path, section: str) -> bool:
+    return section in tomllib.loads(Path(path).read_text())
+
+
 def load(spec: str | Path, reduced: bool = False, tier: str | None = None) -> Study:
     path = find(str(spec))
     try:

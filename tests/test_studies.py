@@ -222,6 +222,7 @@ def test_the_large_tier_applies_its_section_and_its_gates(tmp_path):
     assert "(large)" in (tmp_path / "l" / "t.html").read_text()
     with pytest.raises(specs.SpecError, match="tier 'huge'"):
         specs.load(p, tier="huge")
+    assert specs.has_section(p, "large") and not specs.has_section(p, "reduced")
 
 
 def test_a_key_changes_with_the_version_of_a_numerical_library(paper_periodic, monkeypatch):

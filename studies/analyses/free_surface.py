@@ -1,12 +1,14 @@
 """Free surfaces (seed §3.2, Fig. 3, eqs. 29-30): snapshots, and which equilibrium shape each
 method reaches across the initial composition c0, against the seed's prediction of layers for
-1/(4 pi) < c0 < 1 - 1/(4 pi)."""
+1/(4 pi) < c0 < 1 - 1/(4 pi); and over a seed ensemble at one c0, the fraction of seeds whose final
+shape is layers, with its Clopper-Pearson interval."""
 
 from __future__ import annotations
 
 import math
 
 import pandas as pd
+from scipy import stats
 
 from sphch import metrics
 from sphch import scene as scenes
@@ -26,7 +28,9 @@ OPTIONS = {
     "reference": Key(str, "fd", "the method whose shapes the others are compared with", None),
 }
 SHAPES = ("layers", "disc", "other", "uniform")
-QUANTITIES = ("matches_prediction", "layers_at_0.4", "shape_disagreements", *HEALTH)
+QUANTITIES = ("matches_prediction", "layers_at_0.4", "shape_disagreements", "layers_fraction",
+              "layers_fraction_low", "layers_fraction_high", "layers_fraction_apart", *HEALTH)
+CONFIDENCE = 0.95
 
 
 def predicted(c0: float, thresholds) -> str:
@@ -79,10 +83,16 @@ def build(study, results) -> Page:
     sweep = [r for r in results.runs if "initial.c0" in r.labels]
     if sweep:
         sections.append(_shape_section(sweep, opts, rows))
-    every = snaps + sweep
+    seeded = [r for r in results.runs if "initial.seed" in r.labels and "initial.c0" not in r.labels]
+    conclusions = []
+    if seeded:
+        section, conclusion = _seed_section(seeded, opts, rows)
+        sections.append(section)
+        conclusions.append(conclusion)
+    every = snaps + sweep + seeded
     rows += health_rows(every)
     sections.append(Section("Conservation and cost", "", tables=(Table("Per run", health_table(every)),)))
-    return Page(tuple(sections), quantities(rows), tuple(_conclusions(sweep, every, opts)))
+    return Page(tuple(sections), quantities(rows), tuple(_conclusions(sweep, every, opts) + conclusions))
 
 
 def _conclusions(sweep, every, opts) -> list[Conclusion]:
@@ -171,7 +181,7 @@ def _shape_section(sweep, opts, rows) -> Section:
         pending = not compared and any(r.pending for r in sweep if r.method in (m, ref))
         rows.append(row("shape_disagreements", value, None, note=note, pending=pending, method=m, against=ref))
     finals = sorted(sweep, key=lambda r: (methods.index(r.method), r.labels["initial.c0"]))
-    png, data = _final_grid(finals, methods, c0s)
+    png, data = _final_grid(finals, methods, c0s, "initial.c0")
     lo, hi = _spinodal(sweep)
     text = ("The final field of every run of the c0 sweep, its shape by the c = 1/2 contour (layers: every "
             "contour joins opposite sides; disc: one contour that does not; uniform: no contour; other: several "
@@ -184,17 +194,63 @@ def _shape_section(sweep, opts, rows) -> Section:
                    tables=(Table("Shape per method and c0", pd.DataFrame(table)),))
 
 
-def _final_grid(runs, methods, c0s):
-    """One row per method of the sweep, one column per c0; a cell without a run says so."""
-    fig, axes = figures.plt.subplots(len(methods), len(c0s), figsize=(1.5 * len(c0s), 1.6 * len(methods)),
+def _final_grid(runs, methods, values, key):
+    """One row per method, one column per value of the sweep key (c0, or the seed); a cell without a run
+    says so."""
+    fig, axes = figures.plt.subplots(len(methods), len(values), figsize=(1.5 * len(values), 1.6 * len(methods)),
                                      squeeze=False)
     data, filled = [], set()
+    name = key.split(".")[-1]
     for r in runs:
-        i, j = methods.index(r.method), c0s.index(r.labels["initial.c0"])
+        i, j = methods.index(r.method), values.index(r.labels[key])
         shape = final_shape(r)
         figures.final_field(axes[i, j], r, shape)
         filled.add((i, j))
-        data.append({"method": r.method, "c0": r.labels["initial.c0"], "shape": shape or r.status_text()})
-    figures.label_grid(axes, methods, [f"c0 = {c:g}" for c in c0s], filled, row_size=8)
+        data.append({"method": r.method, name: r.labels[key], "shape": shape or r.status_text()})
+    figures.label_grid(axes, methods, [f"{name} = {v:g}" for v in values], filled, row_size=8)
     fig.tight_layout()
     return figures.png(fig), data
+
+
+def _seed_section(runs, opts, rows) -> tuple[Section, Conclusion]:
+    """Per method, the fraction of the seeds whose final shape is layers, among the finished runs, with
+    its exact (Clopper-Pearson) interval; and how far each method's interval is from the reference's."""
+    ref = opts["reference"]
+    methods = list(dict.fromkeys(r.method for r in runs))
+    seeds = sorted({r.labels["initial.seed"] for r in runs})
+    c0s = sorted({r.scene["initial"]["c0"] for r in runs})
+    table, got = [], {}
+    for m in methods:
+        mine = [r for r in runs if r.method == m]
+        shapes = [final_shape(r) for r in mine]
+        done = [s for r, s in zip(mine, shapes) if s is not None and not unfinished(r)]
+        k, n = sum(s == "layers" for s in done), len(done)
+        lo, hi = (stats.binomtest(k, n).proportion_ci(CONFIDENCE, method="exact") if n else (math.nan, math.nan))
+        got[m] = (k, n, float(lo), float(hi))
+        note = f"{len(mine) - n} of {len(mine)} seeds not finished or without data" if n < len(mine) else ""
+        labels = {"method": m, "group": mine[0].labels["group"]}
+        rows.append(row("layers_fraction", k / n if n else math.nan, note=note, seeds=n, **labels))
+        rows.append(row("layers_fraction_low", lo, note=note, seeds=n, **labels))
+        rows.append(row("layers_fraction_high", hi, note=note, seeds=n, **labels))
+        table.append({"method": m, "seeds finished": n, "of": len(mine), "layers": k, "disc": sum(s == "disc" for s in done),
+                      "fraction layers": k / n if n else math.nan, "low": lo, "high": hi})
+    if ref in got:
+        for m, (_, _, lo, hi) in got.items():
+            if m != ref:
+                apart = max(lo, got[ref][2]) - min(hi, got[ref][3])
+                rows.append(row("layers_fraction_apart", apart, method=m, against=ref))
+    finals = sorted(runs, key=lambda r: (methods.index(r.method), r.labels["initial.seed"]))
+    png, data = _final_grid(finals, methods, seeds, "initial.seed")
+    c0 = ", ".join(f"{c:g}" for c in c0s)
+    text = (f"c0 = {c0} from {len(seeds)} initial fields (the noise's seed), every method: the final field of each "
+            f"and, per method, the fraction of the finished runs that end in layers with its exact 95 % "
+            f"(Clopper-Pearson) interval. Which shape a box reaches depends on its initial field; eq. (30) says "
+            f"which is the lower-energy equilibrium, not which one a given start coarsens into. "
+            f"layers_fraction_apart is the gap between a method's interval and {ref}'s (at most 0 where they "
+            f"overlap).")
+    parts = [f"{m} {k} of {n} ({lo:.2f}-{hi:.2f})" for m, (k, n, lo, hi) in got.items()]
+    conclusion = Conclusion(f"Layers at c0 = {c0} over {len(seeds)} seeds (95 % interval of the fraction): "
+                            + "; ".join(parts) + ".", "Final fields across seeds", ("layers_fraction",))
+    return Section("Equilibrium shape over seeds", text,
+                   figures=(Figure("Final fields across seeds", png, pd.DataFrame(data)),),
+                   tables=(Table("Layers per method", pd.DataFrame(table)),)), conclusion

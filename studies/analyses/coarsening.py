@@ -453,8 +453,9 @@ def _ensemble_conclusion(stats, overlaps, ref, paired_with, window) -> Conclusio
     n = max((s["exponent_contour"]["n"] for s in stats.values()), default=0)
     text = (f"Over {n} seeds (mean ± 95 % interval), t in [{window[0]:g}, {window[1]:g}]: the contour length's "
             f"exponent {pm('exponent_contour')}. The structure factor length's: {pm('exponent_length')}.")
-    diffs = [f"{n} {100 * d['mean']:+.2f} ± {100 * d['half']:.2f} %" for n, s in stats.items()
-             if math.isfinite((d := s["t_sep_difference"])["mean"])]
+    diffs = [f"{n} {100 * d['mean']:+.2f} ± {100 * d['half']:.2f} %" + ("" if abs(d["mean"]) > d["half"] else
+                                                                        " (no difference)")
+             for n, s in stats.items() if math.isfinite((d := s["t_sep_difference"])["mean"])]
     if diffs:
         text += f" Separation time against {paired_with} of the same seed: " + "; ".join(diffs) + "."
     for q, what in (("exponent_contour", "contour-length exponent"), ("exponent_length", "length exponent")):

@@ -325,6 +325,12 @@ def _t_sep(run) -> float:
     return metrics.first_crossing(t, hi - lo, SEPARATED)
 
 
+def _noise(run):
+    """The seed of a run's initial field: the reference member of the same one shares it, whether the
+    ensemble sweeps it or holds it (an ensemble of particle arrangements)."""
+    return run.scene["initial"].get("seed")
+
+
 def _twin(results, run):
     """The compared single run computed from the same task as this member (seed 1 is usually both), if it
     has a tight rerun: its time error stands for the ensemble's."""
@@ -337,7 +343,7 @@ def _ensemble_time_error(results, e, refs, window, eps_window) -> dict:
         twin = _twin(results, r)
         if twin is None:
             continue
-        ref = refs.get(r.labels.get("initial.seed"))
+        ref = refs.get(_noise(r))
         ref_twin = _twin(results, ref) if ref is not None else None
         tight, tight_ref = results.rerun(twin), results.rerun(ref_twin) if ref_twin is not None else None
         if not tight.has_data:
@@ -350,13 +356,13 @@ def _ensemble_time_error(results, e, refs, window, eps_window) -> dict:
 
 def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tuple[Section, Conclusion]:
     ref_method = opts["reference"]
-    refs = {r.labels.get("initial.seed"): r for e in ensembles if e.method == ref_method for r in e.runs}
+    refs = {_noise(r): r for e in ensembles if e.method == ref_method for r in e.runs}
     summary, members, stats, bands = [], [], {}, {n: [] for n in ("omega_contour", "length_sk", "epsilon")}
     for e in ensembles:
         name = label(e.runs[0], omit=ens.SEEDS)
-        per = [_member(r, refs.get(r.labels.get("initial.seed")), window, eps_window) for r in e.runs]
-        members += [{"ensemble": name, "seed": label(r, omit=tuple(k for k in r.labels if k not in ens.SEEDS))
-                     .split(" ", 1)[-1], "status": r.status_text(), **m} for r, m in zip(e.runs, per)]
+        per = [_member(r, refs.get(_noise(r)), window, eps_window) for r in e.runs]
+        members += [{"ensemble": name, "seed": ", ".join(f"{k}={r.labels[k]}" for k in ens.SEEDS if k in r.labels),
+                     "status": r.status_text(), **m} for r, m in zip(e.runs, per)]
         errors = _ensemble_time_error(results, e, refs, window, eps_window)
         bad = [r for r in e.runs if not r.has_data]
         note = f"{len(bad)} of {len(e.runs)} seeds without data: {bad[0].status_text()}" if bad else ""
@@ -378,7 +384,7 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
             t, mean, lo, hi = ens.band([series(r, n) for r in e.runs if r.has_data])
             bands[n].append({"label": f"{name} ({entry['seeds']} seeds)", "x": t, "y": mean, "band": (lo, hi)})
         if e.method != ref_method:
-            pairs = [(r, refs.get(r.labels.get("initial.seed"))) for r in e.runs]
+            pairs = [(r, refs.get(_noise(r))) for r in e.runs]
             eps = [(t, metrics.epsilon(a, b)) for t, a, b in
                    (aligned(r, ref, "omega_contour", window) for r, ref in pairs
                     if ref is not None and r.has_data and ref.has_data)]
@@ -401,18 +407,20 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
             Figure("Local exponent of the ensemble mean of l", figures.line_plot(
                 local, xlabel="t", ylabel="d ln l / d ln t", logx=True, notes=notes),
                 pd.DataFrame([{"ensemble": s["label"], "t": a, "local exponent": b}
-                              for s in local for a, b in zip(s["x"], s["y"])]), f"Between successive outputs of the mean; {-theory:.3f} is Lifshitz-Slyozov."),
+                              for s in local for a, b in zip(s["x"], s["y"])]),
+                f"Between successive outputs of the mean; {-theory:.3f} is Lifshitz-Slyozov."),
             Figure(f"Ensemble mean of epsilon(t) against {ref_method} of the same seed", figures.line_plot(
                 bands["epsilon"], xlabel="t", ylabel="epsilon", logx=True, logy=True, notes=notes),
                 _band_table(bands["epsilon"], "epsilon"), "Band: the 95 % t-interval of the mean over the seeds."))
-    text = (f"Every method from the same {max(len(e.runs) for e in ensembles)} initial fields (the noise's seed; "
-            f"docs/studies.md#ensembles): each quantity of the runs above, measured on every seed, and its mean "
+    text = (f"Runs that differ only in a seed (docs/studies.md#ensembles): of the initial noise (initial.seed, "
+            f"every method from the same fields) or of the particle arrangement (sph.seed, on one field). Each "
+            f"quantity of the runs above, measured on every seed, and its mean "
             f"with the 95 % Student-t interval of the mean. The exponents are fitted over t in [{window[0]:g}, "
             f"{window[1]:g}]; t_sep is the first time max c - min c reaches {SEPARATED} (linear between outputs, "
             f"so resolved only to their spacing); t_sep_difference is its relative difference from the {ref_method} "
             f"run of the same seed and max epsilon is over t in [{eps_window[0]:g}, {eps_window[1]:g}] against that "
-            f"run (the same initial field: the seeds' own spread drops out of both). Overlap: |mean - mean of {opts['ensemble_reference']}| "
-            f"over the sum of both half-widths, at most 1 where the two intervals overlap. The time error of each "
+            f"run (the same initial field: the seeds' own spread drops out of both). Overlap: |mean - mean of "
+            f"{opts['ensemble_reference']}| over the sum of both half-widths, at most 1 where the two intervals overlap. The time error of each "
             f"mean is that of the ensemble's member that has a tight rerun (seed 1, the single run above).")
     section = Section("Seed ensembles", text, figures=figs,
                       tables=(Table("Means over the seeds, with the half-widths of their 95 % intervals",

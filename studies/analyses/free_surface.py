@@ -232,8 +232,8 @@ def _seed_section(runs, opts, rows) -> tuple[Section, Conclusion]:
         rows.append(row("layers_fraction", k / n if n else math.nan, note=note, seeds=n, **labels))
         rows.append(row("layers_fraction_low", lo, note=note, seeds=n, **labels))
         rows.append(row("layers_fraction_high", hi, note=note, seeds=n, **labels))
-        table.append({"method": m, "seeds finished": n, "of": len(mine), "layers": k, "disc": sum(s == "disc" for s in done),
-                      "fraction layers": k / n if n else math.nan, "low": lo, "high": hi})
+        table.append({"method": m, "seeds finished": n, "of": len(mine), "layers": k,
+                      "disc": sum(s == "disc" for s in done), "fraction layers": k / n if n else math.nan, "low": lo, "high": hi})
     if ref in got:
         for m, (_, _, lo, hi) in got.items():
             if m != ref:

@@ -97,6 +97,20 @@ def test_sharp_box_stays_inside_the_open_interval_without_rejections():
     assert summary["mass_drift"] < 1e-12
 
 
+@pytest.mark.parametrize("method", ["fd", "spectral"])
+def test_a_field_outside_the_spinodal_decays_to_uniform_and_the_run_ends_ok(method):
+    """c0 = 0.07 (the spinodal starts at 0.1192) with free surfaces: every mode decays, and late on
+    Newton's updates are round-off of the residual, 4-8 eps max|c|. A stop below that was never met:
+    both runs read "diverged at t = 3100-3144, step below dt_min" (24^2 and 50^2). The end state is c0
+    everywhere (mass is exact)."""
+    sc = scenes.load(SCENES / "paper_free_surface.toml", {"domain.size": [24, 24], "initial.c0": 0.07,
+                                                          "time.t_end": 5000, "time.outputs": [1000, 5000]})
+    summary, fields = run.simulate(sc, method)
+    assert summary["status"] == "ok", summary["reason"]
+    c = fields["c"][-1]
+    assert np.ptp(c) < 1e-9 and abs(c.mean() - 0.07) < 1e-12
+
+
 def test_newton_follows_a_deep_quench_through_the_forming_of_its_phases():
     """kT = 0.05: bulk c falls to about 1e-9 around t = 22 (24^2, fd). With a fixed Krylov tolerance
     of 1e-2 Newton's updates stalled there: 92 and 95 steps rejected for a failed nonlinear solve in

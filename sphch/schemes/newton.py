@@ -97,7 +97,10 @@ def _preconditioner(D, s_cap):
 # times the node's distance to the boundary, and e^(delta/c) would carry it decades past the solution
 LOG_SHRINK_MIN = -3.0
 TINY, ONE_BELOW = np.finfo(float).tiny, np.nextafter(1.0, 0.0)
-ROUNDOFF = 4 * np.finfo(float).eps
+# An update cannot be smaller than the round-off of the residual it corrects: measured on fields that
+# decay to uniform (free surfaces, c0 = 0.07 outside the spinodal), the last updates jitter at 4-8 eps
+# max|c|, which a stop at 4 eps never met (the step then shrank to dt_min and the run read "diverged")
+ROUNDOFF = 64 * np.finfo(float).eps
 
 
 def _update(c, delta, W, singular: bool) -> tuple[np.ndarray, float]:

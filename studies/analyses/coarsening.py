@@ -331,6 +331,12 @@ def _noise(run):
     return run.scene["initial"].get("seed")
 
 
+def _name(e) -> str:
+    """The ensemble's method and coordinates, and which seed it varies when that is not the noise's."""
+    varied = [k for k in ens.SEEDS if k in e.runs[0].labels and k != "initial.seed"]
+    return label(e.runs[0], omit=ens.SEEDS) + (f" over {', '.join(varied)}" if varied else "")
+
+
 def _twin(results, run):
     """The compared single run computed from the same task as this member (seed 1 is usually both), if it
     has a tight rerun: its time error stands for the ensemble's."""
@@ -359,7 +365,7 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
     refs = {_noise(r): r for e in ensembles if e.method == ref_method for r in e.runs}
     summary, members, stats, bands = [], [], {}, {n: [] for n in ("omega_contour", "length_sk", "epsilon")}
     for e in ensembles:
-        name = label(e.runs[0], omit=ens.SEEDS)
+        name = _name(e)
         per = [_member(r, refs.get(_noise(r)), window, eps_window) for r in e.runs]
         members += [{"ensemble": name, "seed": ", ".join(f"{k}={r.labels[k]}" for k in ens.SEEDS if k in r.labels),
                      "status": r.status_text(), **m} for r, m in zip(e.runs, per)]
@@ -439,10 +445,10 @@ def _overlaps(ensembles, stats, reference, rows) -> tuple[str | None, dict]:
     ref = next((e for e in ensembles if e.method == reference), None)
     if ref is None:
         return None, {}
-    ref_name = label(ref.runs[0], omit=ens.SEEDS)
+    ref_name = _name(ref)
     out = {}
     for e in ensembles:
-        name = label(e.runs[0], omit=ens.SEEDS)
+        name = _name(e)
         if e is ref:
             continue
         labels = {k: v for k, v in e.labels.items() if k != "scene"}

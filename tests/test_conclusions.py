@@ -263,7 +263,7 @@ def test_the_index_answers_per_scene_or_says_there_is_no_answer(tmp_path):
 
     tasks = tuple(Task("studies.tasks.simulation:simulate", {"method": "fd", "scene": {}},
                        {"group": "g", "method": "fd", "scene": s}) for s in ("paper_periodic", "paper_wall_box"))
-    study = Study("demo", "Demo", "A page.", "coarsening", 1.0, {}, tasks, (), False, str(tmp_path / "demo.toml"), {})
+    study = Study("demo", "Demo", "A page.", "coarsening", 1.0, {}, tasks, (), "full", str(tmp_path / "demo.toml"), {})
     page = _page()
     page = Page(page.sections, page.quantities, (Conclusion("spectral is the cheapest.", "Omega(t)", (),
                                                             scene="paper_periodic"),

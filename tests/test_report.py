@@ -111,7 +111,7 @@ def external_links(html: str) -> list[str]:
 
 def _study(tmp_path) -> Study:
     return Study("demo", "Demo", "A page with a figure.\n\nSecond paragraph.", "coarsening", 1.0, {}, (), (),
-                 False, str(tmp_path / "demo.toml"), {})
+                 "full", str(tmp_path / "demo.toml"), {})
 
 
 def _page() -> Page:

@@ -19,7 +19,7 @@ from .. import figures
 from .. import time_error
 from ..page import Conclusion, Figure, Page, Section, Table, quantities
 from .common import (HEALTH, aligned, health_rows, health_table, label, max_epsilon, recomputed_time_error, row,
-                     series, status_notes)
+                     separation_time, series, status_notes)
 
 OPTIONS = {
     "snapshots": Key(list, [0, 500, 1500, 3000, 6000], "snapshot times (the final state is added)", None),
@@ -312,17 +312,11 @@ def _member(run, ref, window, eps_window) -> dict:
         if name is not None:
             t, v = series(run, name)
             out[q] = metrics.power_law(t, v, window)["exponent"]
-    out["t_sep"] = _t_sep(run)
+    out["t_sep"] = separation_time(run, SEPARATED)
     if ref is not None and ref is not run and ref.has_data:
-        out["t_sep_difference"] = out["t_sep"] / _t_sep(ref) - 1.0
+        out["t_sep_difference"] = out["t_sep"] / separation_time(ref, SEPARATED) - 1.0
         out["max_epsilon_contour"] = max_epsilon(run, ref, "omega_contour", eps_window)
     return out
-
-
-def _t_sep(run) -> float:
-    t, hi = series(run, "c_max")
-    _, lo = series(run, "c_min")
-    return metrics.first_crossing(t, hi - lo, SEPARATED)
 
 
 def _noise(run):
@@ -335,6 +329,11 @@ def _name(e) -> str:
     """The ensemble's method and coordinates, and which seed it varies when that is not the noise's."""
     varied = [k for k in ens.SEEDS if k in e.runs[0].labels and k != "initial.seed"]
     return label(e.runs[0], omit=ens.SEEDS) + (f" over {', '.join(varied)}" if varied else "")
+
+
+def _coords(e) -> dict:
+    """The labels an ensemble's quantity rows carry (its members' coords without the seeds)."""
+    return {k: v for k, v in e.labels.items() if k != "scene"}
 
 
 def _twin(results, run):
@@ -372,7 +371,7 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
         errors = _ensemble_time_error(results, e, refs, window, eps_window)
         bad = [r for r in e.runs if not r.has_data]
         note = f"{len(bad)} of {len(e.runs)} seeds without data: {bad[0].status_text()}" if bad else ""
-        labels = {k: v for k, v in e.labels.items() if k != "scene"}
+        labels = _coords(e)
         stats[name] = {}
         entry = {"ensemble": name, "seeds": len(e.runs) - len(bad)}
         for q in MEMBER:
@@ -426,8 +425,9 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
             f"so resolved only to their spacing); t_sep_difference is its relative difference from the {ref_method} "
             f"run of the same seed and max epsilon is over t in [{eps_window[0]:g}, {eps_window[1]:g}] against that "
             f"run (the same initial field: the seeds' own spread drops out of both). Overlap: |mean - mean of "
-            f"{opts['ensemble_reference']}| over the sum of both half-widths, at most 1 where the two intervals overlap. The time error of each "
-            f"mean is that of the ensemble's member that has a tight rerun (seed 1, the single run above).")
+            f"{opts['ensemble_reference']}| over the sum of both half-widths, at most 1 where the two intervals "
+            f"overlap. The time error of each mean is that of the ensemble's member that has a tight rerun (seed 1, "
+            f"the single run above).")
     section = Section("Seed ensembles", text, figures=figs,
                       tables=(Table("Means over the seeds, with the half-widths of their 95 % intervals",
                                     pd.DataFrame(summary)),
@@ -451,7 +451,7 @@ def _overlaps(ensembles, stats, reference, rows) -> tuple[str | None, dict]:
         name = _name(e)
         if e is ref:
             continue
-        labels = {k: v for k, v in e.labels.items() if k != "scene"}
+        labels = _coords(e)
         for q in ("exponent_contour", "exponent_length"):
             v = ens.overlap(stats[name][q], stats[ref_name][q])
             rows.append(row(f"ensemble_{q}_overlap", v, seeds=stats[name][q]["n"], **labels))
@@ -472,9 +472,8 @@ def _ensemble_conclusion(stats, overlaps, ref, paired_with, window) -> Conclusio
              for n, s in stats.items() if math.isfinite((d := s["t_sep_difference"])["mean"])]
     if diffs:
         text += f" Separation time against {paired_with} of the same seed: " + "; ".join(diffs) + "."
-    for q, what in (("exponent_contour", "contour-length exponent"), ("exponent_length", "length exponent")):
-        if not overlaps:
-            continue
+    for q, what in (("exponent_contour", "contour-length exponent"), ("exponent_length", "length exponent")) \
+            if overlaps else ():
         apart = [(name, v) for (name, qq), v in overlaps.items() if qq == q and not v <= 1]
         if apart:
             text += (f" The {what} of " + say.prose(

@@ -50,6 +50,13 @@ def aligned(a: Run, b: Run, name: str, window=None) -> tuple[np.ndarray, np.ndar
     return ta[ia], va[ia], vb[ib]
 
 
+def separation_time(run: Run, level: float) -> float:
+    """The first time max c - min c reaches ``level``, linear between outputs (NaN if it never does)."""
+    t, hi = series(run, "c_max")
+    _, lo = series(run, "c_min")
+    return metrics.first_crossing(t, hi - lo, level) if t.size else math.nan
+
+
 def max_epsilon(a: Run, ref: Run, name: str, window) -> float:
     """max over the window of the seed's eq. (27) between two runs; NaN if they share no time."""
     t, va, vr = aligned(a, ref, name, window)

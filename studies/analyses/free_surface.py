@@ -16,6 +16,7 @@ from sphch.thermo import FreeEnergy
 from sphch.validation import Key
 
 from .. import conclusions as say
+from .. import ensemble as ens
 from .. import figures
 from ..page import Conclusion, Figure, Page, Section, Table, quantities
 from .common import HEALTH, health_rows, health_table, label, row
@@ -30,7 +31,6 @@ OPTIONS = {
 SHAPES = ("layers", "disc", "other", "uniform")
 QUANTITIES = ("matches_prediction", "layers_at_0.4", "shape_disagreements", "layers_fraction",
               "layers_fraction_low", "layers_fraction_high", "layers_fraction_apart", *HEALTH)
-CONFIDENCE = 0.95
 
 
 def predicted(c0: float, thresholds) -> str:
@@ -225,7 +225,7 @@ def _seed_section(runs, opts, rows) -> tuple[Section, Conclusion]:
         shapes = [final_shape(r) for r in mine]
         done = [s for r, s in zip(mine, shapes) if s is not None and not unfinished(r)]
         k, n = sum(s == "layers" for s in done), len(done)
-        lo, hi = (stats.binomtest(k, n).proportion_ci(CONFIDENCE, method="exact") if n else (math.nan, math.nan))
+        lo, hi = (stats.binomtest(k, n).proportion_ci(ens.CONFIDENCE, method="exact") if n else (math.nan, math.nan))
         got[m] = (k, n, float(lo), float(hi))
         note = f"{len(mine) - n} of {len(mine)} seeds not finished or without data" if n < len(mine) else ""
         labels = {"method": m, "group": mine[0].labels["group"]}
@@ -233,7 +233,8 @@ def _seed_section(runs, opts, rows) -> tuple[Section, Conclusion]:
         rows.append(row("layers_fraction_low", lo, note=note, seeds=n, **labels))
         rows.append(row("layers_fraction_high", hi, note=note, seeds=n, **labels))
         table.append({"method": m, "seeds finished": n, "of": len(mine), "layers": k,
-                      "disc": sum(s == "disc" for s in done), "fraction layers": k / n if n else math.nan, "low": lo, "high": hi})
+                      "disc": sum(s == "disc" for s in done), "fraction layers": k / n if n else math.nan,
+                      "low": lo, "high": hi})
     if ref in got:
         for m, (_, _, lo, hi) in got.items():
             if m != ref:

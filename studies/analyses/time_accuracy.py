@@ -4,7 +4,7 @@ Groups are named ``<case>-<setting>``; the group ``<case>-<reference>`` (option 
 holds the time-converged runs. For every other run of a case, against the reference run of
 its method (same spacing, same scene but for the time settings), the page reports:
 
-- the separation time t_sep, the first time max c - min c reaches ``level`` (``metrics.first_crossing``),
+- the separation time t_sep, the first time max c - min c reaches ``level`` (``common.separation_time``),
   and its relative error ``t_sep_time_error``;
 - the free energy F at the case's ``late_times`` and the largest relative error there,
   ``energy_time_error``.
@@ -20,13 +20,12 @@ import math
 import numpy as np
 import pandas as pd
 
-from sphch import metrics
 from sphch.validation import Key, in_range
 
 from .. import conclusions as say
 from .. import figures
 from ..page import Conclusion, Figure, Page, Section, Table, quantities
-from .common import HEALTH, health_rows, health_table, label, row, series
+from .common import HEALTH, health_rows, health_table, label, row, separation_time, series
 
 OPTIONS = {
     "reference": Key(str, "converged", "the setting (group suffix) of the time-converged runs", None),
@@ -50,12 +49,6 @@ def _energy_at(run, times) -> np.ndarray:
     return np.array(out)
 
 
-def _t_sep(run, level) -> float:
-    t, hi = series(run, "c_max")
-    _, lo = series(run, "c_min")
-    return metrics.first_crossing(t, hi - lo, level) if t.size else math.nan
-
-
 def _key(run) -> tuple:
     return run.method, run.scene["domain"]["spacing"]
 
@@ -73,8 +66,8 @@ def build(study, results) -> Page:
         for r in runs:
             setting = _split(r.labels["group"])[1]
             ref = refs.get(_key(r))
-            ts_ref = _t_sep(ref, level) if ref is not None and ref.ok else math.nan
-            ts = _t_sep(r, level) if r.ok else math.nan
+            ts_ref = separation_time(ref, level) if ref is not None and ref.ok else math.nan
+            ts = separation_time(r, level) if r.ok else math.nan
             F_ref = _energy_at(ref, late) if ref is not None and ref.ok else np.full(len(late), math.nan)
             F = _energy_at(r, late) if r.ok else np.full(len(late), math.nan)
             entry = {"case": case, "setting": setting, "run": label(r), "scheme": r.scene["time"]["scheme"],

@@ -7,11 +7,12 @@ A spec has four parts (see ``studies/specs/*.toml`` and ``sphch study --help``):
 - ``[[runs]]``: groups of runs; each names a scene, methods, a task function, fixed
   scene overrides (``set``), task parameters (``params``) and a ``sweep`` of scene
   keys ("section.key") or task parameters ("params.name") over lists of values,
-  expanded as their Cartesian product;
+  expanded as their Cartesian product, and a ``zip`` of lists of one length taken together
+  (a parameter that moves with another, e.g. a support radius growing with the resolution);
 - ``[[gates]]``: expectations on the quantities the analysis computes;
 - ``[reduced]``: the small variant ``make test`` runs: overrides for every group,
   replacement sweep lists, groups to drop, analysis options, and per group
-  (``[reduced.runs.NAME]``) its own methods, overrides and sweep lists;
+  (``[reduced.runs.NAME]``) its own methods, overrides, sweep and zip lists;
 - ``[large]``: the large tier ``make study-full`` runs (big boxes, on a cluster), in the same form.
 
 A spec loads as one *tier*: ``reduced``, ``full`` (the spec as written: ``make study``) or
@@ -75,6 +76,15 @@ def _sweep(v):
     return None
 
 
+def _zip(v):
+    if why := _sweep(v):
+        return why
+    lengths = {len(values) for values in v.values()}
+    if len(lengths) > 1:
+        return "lists of one length, taken together ('" + "', '".join(f"{k}' has {len(x)}" for k, x in v.items()) + ")"
+    return None
+
+
 def _dotted(v):
     for k in v:
         section, _, key = k.partition(".")
@@ -109,6 +119,9 @@ RUNS = {
     "set": Key(dict, {}, "scene overrides {'section.key' = value}", _dotted),
     "params": Key(dict, {}, "task parameters", None),
     "sweep": Key(dict, {}, "'section.key' or 'params.name' = [values]: all combinations", _both(_sweep, _dotted)),
+    "zip": Key(dict, {}, "'section.key' or 'params.name' = [values], lists of one length taken together (the i-th "
+               "of each at once), one more sweep dimension: a parameter that moves with another",
+               _both(_zip, _dotted)),
     "priority": Key((int, float), 0, "added to the runner's log10 cost estimate of these runs, so a group the "
                     "estimate underrates starts early instead of leaving one worker busy at the end; order only",
                     in_range(-10, 10)),
@@ -141,6 +154,7 @@ REDUCED_RUN = {
     "methods": Key(list, None, "the methods the group runs in the variant", _methods),
     "set": Key(dict, {}, "scene overrides of this group", _dotted),
     "sweep": Key(dict, {}, "sweep lists of this group replaced", _both(_sweep, _dotted)),
+    "zip": Key(dict, {}, "zip lists of this group replaced (all of them, of one length)", _both(_zip, _dotted)),
 }
 VARIANTS = ("reduced", "large")  # the sections applied on top of the full spec, one per tier
 TIERS = ("reduced", "full", "large")
@@ -298,7 +312,7 @@ def _scene_path(ref: str, spec_path: Path) -> Path:
 
 def _expand(where: str, g: dict, red: dict | None, spec_path: Path) -> list[Task]:
     fn = resolve(g["task"])
-    own = red["runs"].get(g["name"], {"methods": None, "set": {}, "sweep": {}}) if red else None
+    own = red["runs"].get(g["name"], {"methods": None, "set": {}, "sweep": {}, "zip": {}}) if red else None
     methods = (own["methods"] or g["methods"]) if red else g["methods"]
     overrides = dict(g["set"], **(dict(red["set"], **own["set"]) if red else {}))
     params = dict(g["params"])
@@ -307,6 +321,14 @@ def _expand(where: str, g: dict, red: dict | None, spec_path: Path) -> list[Task
         params.update({k: v for k, v in red["params"].items() if k in fn.params})
         sweep.update({k: v for k, v in red["sweep"].items() if k in sweep})
         sweep.update({k: v for k, v in own["sweep"].items() if k in sweep})
+    zipped = dict(own["zip"] or g["zip"]) if red else dict(g["zip"])
+    if set(zipped) != set(g["zip"]):
+        raise SpecError(f"{where}.zip: the variant's zip lists name {sorted(zipped)}, the group's {sorted(g['zip'])}")
+    both = set(zipped) & set(sweep)
+    if both:
+        raise SpecError(f"{where}: {sorted(both)[0]!r} is in both sweep and zip; allowed is one of them")
+    if zipped:
+        sweep["zip"] = [dict(zip(zipped, point)) for point in zip(*zipped.values())]
     try:
         base = scenes.load(_scene_path(g["scene"], spec_path))
     except SceneError as exc:
@@ -314,6 +336,7 @@ def _expand(where: str, g: dict, red: dict | None, spec_path: Path) -> list[Task
     tasks = []
     for point in itertools.product(*sweep.values()) if sweep else [()]:
         coords = dict(zip(sweep, point))
+        coords = dict({k: v for k, v in coords.items() if k != "zip"}, **coords.get("zip", {}))
         scene_keys = dict(overrides, **{k: v for k, v in coords.items() if not k.startswith("params.")})
         task_params = dict(params, **{k[7:]: v for k, v in coords.items() if k.startswith("params.")})
         label = f"{where} (group {g['name']!r}{', ' if coords else ''}" + \

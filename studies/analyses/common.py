@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import stats
 
 from sphch import metrics
 
@@ -13,6 +14,7 @@ from ..results import Run
 
 BASE_LABELS = ("group", "method", "scene")
 HEALTH = ("mass_drift", "energy_increases", "c_min", "c_max")  # the quantities of health_rows
+CONVERGING = 0.5  # a fit order above this is an error that falls with N
 
 
 def label(run: Run, omit: tuple[str, ...] = (), group: bool = False) -> str:
@@ -137,3 +139,41 @@ def distance_time_error(results, runs: list[Run], value: float, distance) -> dic
     if any(not (r.has_data and t.has_data) for r, t in pairs):
         return time_error.fields(value, math.nan)
     return time_error.fields(value, sum(distance(r, t) for r, t in pairs))
+
+
+def orders(h, e, tol: float, floor=0.0) -> dict:
+    """Observed order p of e ~ h^p: least-squares over all points, pairwise, and the asymptotic flag.
+
+    ``floor`` (one value, or one per point): errors at or below it are round-off and give no order;
+    ``roundoff`` counts them, so that an operator exact at every point is told apart from a missing one.
+    """
+    h, e = np.asarray(h, dtype=float), np.asarray(e, dtype=float)
+    floor = np.broadcast_to(np.asarray(floor, dtype=float), e.shape)
+    keep = np.isfinite(e) & (e > floor)
+    roundoff = int(np.sum(np.isfinite(e) & ~keep))
+    h, e = h[keep], e[keep]
+    order = np.argsort(-h)
+    h, e = h[order], e[order]
+    out = {"points": len(h), "roundoff": roundoff, "fit": math.nan, "pairwise": [], "last": math.nan,
+           "asymptotic": False}
+    if len(h) >= 2:
+        out["fit"] = float(stats.linregress(np.log(h), np.log(e)).slope)
+        out["pairwise"] = [float(math.log(e[i] / e[i + 1]) / math.log(h[i] / h[i + 1])) for i in range(len(h) - 1)]
+        out["last"] = out["pairwise"][-1]
+    if len(out["pairwise"]) >= 2:
+        a, b = out["pairwise"][-2:]
+        out["asymptotic"] = bool(abs(a - b) <= tol * max(abs(b), 1e-12))
+    return out
+
+
+def slopes(ser, powers=(2, 4)) -> list[dict]:
+    """Reference lines N^-p, one per power p, through the first point of the first series that has one."""
+    for s in ser:
+        x, y = np.asarray(s["x"], dtype=float), np.asarray(s["y"], dtype=float)
+        ok = np.isfinite(y) & (y > 0)
+        if ok.any():
+            x0, y0 = x[ok][0], y[ok][0]
+            xs = np.array([x.min(), x.max()])
+            return [{"label": f"N^-{p}", "x": xs, "y": y0 * (xs / x0) ** -p, "style": style}
+                    for p, style in zip(powers, ("k:", "k-.", "k--"))]
+    return []

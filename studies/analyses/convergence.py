@@ -1,11 +1,13 @@
-"""Operator convergence (docs/studies.md, convergence): Laplacian, biharmonic and a solved problem on sin sin, against
-resolution, support ratio and disorder, with observed orders by fit and pairwise.
+"""Convergence (docs/studies.md, convergence): Laplacian, biharmonic and a solved problem on sin sin, against
+resolution, support ratio and disorder, with observed orders by fit and pairwise; and the Cahn-Hilliard
+solution itself (``solution``), the third level.
 
 Groups the spec is expected to have (any may be missing): ``n`` (SPH on the regular lattice at
 a fixed support ratio, swept over ``domain.spacing`` and possibly ``sph.laplacian``), ``support``
 (SPH swept over ``sph.support_radius``), ``disorder`` and ``disorder-gmls`` (SPH swept over
-spacing, ``sph.disorder``, ``sph.seed`` and possibly ``sph.laplacian``) and ``grid`` (the grid
-methods swept over spacing). Every run, of these groups or any
+spacing, ``sph.disorder``, ``sph.seed`` and possibly ``sph.laplacian``), ``support-growing`` (the
+support radius zipped with the spacing) and ``grid`` (the grid methods swept over spacing); the
+``solution-*`` groups are simulations (``solution``). Every operator run, of these groups or any
 other (boundary boxes), gives its ``mass_leak``.
 """
 
@@ -15,20 +17,21 @@ import math
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from sphch.validation import Key, in_range, one_of
 
 from .. import conclusions as say
-from .. import figures
+from .. import ensemble, figures
 from .. import time_error
+from . import solution
 from ..page import Conclusion, Figure, Page, Section, Table, quantities
-from .common import row
+from .common import CONVERGING, orders, row, slopes
 
 OPERATORS = ("laplacian", "biharmonic", "solution")
 QUANTITIES = (*(f"{q}_{op}{s}" for op in OPERATORS for q, s in (("order", ""), ("max_error", ""),
-              ("order", "_disordered"), ("order", "_growing"))), "mass_leak")
-GROWING = "support-growing"  # the groups (one per N) whose support radius grows as N^(1/2)
+              ("order", "_disordered"), ("order", "_growing"))), "mass_leak",
+              *solution.QUANTITIES)
+GROWING = "support-growing"  # the group whose support radius grows as N^(1/2) (zipped with the spacing)
 NAMES = {"laplacian": "Laplacian", "biharmonic": "biharmonic", "solution": "solved problem"}
 OPTIONS = {
     "norm": Key(str, "rms", "error norm of the figures and orders: 'rms' or 'max'", one_of("rms", "max")),
@@ -37,34 +40,10 @@ OPTIONS = {
     "roundoff_factor": Key((int, float), 10, "an error below this many times the round-off scale its operator "
                            "task recorded (eps (lap_bound / k^2)^p) is round-off: it gives no order",
                            in_range(1, None)),
+    "time_error": time_error.OPTION,
+    **solution.OPTIONS,
 }
 EXACT = "exact to round-off"
-CONVERGING = 0.5  # a fit order above this is an error that falls with N
-
-
-def orders(h, e, tol: float, floor=0.0) -> dict:
-    """Observed order p of e ~ h^p: least-squares over all points, pairwise, and the asymptotic flag.
-
-    ``floor`` (one value, or one per point): errors at or below it are round-off and give no order;
-    ``roundoff`` counts them, so that an operator exact at every point is told apart from a missing one.
-    """
-    h, e = np.asarray(h, dtype=float), np.asarray(e, dtype=float)
-    floor = np.broadcast_to(np.asarray(floor, dtype=float), e.shape)
-    keep = np.isfinite(e) & (e > floor)
-    roundoff = int(np.sum(np.isfinite(e) & ~keep))
-    h, e = h[keep], e[keep]
-    order = np.argsort(-h)
-    h, e = h[order], e[order]
-    out = {"points": len(h), "roundoff": roundoff, "fit": math.nan, "pairwise": [], "last": math.nan,
-           "asymptotic": False}
-    if len(h) >= 2:
-        out["fit"] = float(stats.linregress(np.log(h), np.log(e)).slope)
-        out["pairwise"] = [float(math.log(e[i] / e[i + 1]) / math.log(h[i] / h[i + 1])) for i in range(len(h) - 1)]
-        out["last"] = out["pairwise"][-1]
-    if len(out["pairwise"]) >= 2:
-        a, b = out["pairwise"][-2:]
-        out["asymptotic"] = bool(abs(a - b) <= tol * max(abs(b), 1e-12))
-    return out
 
 
 def _err(run, op: str, norm: str) -> float:
@@ -123,7 +102,7 @@ def build(study, results) -> Page:
                             note="" if finite else note, pending=pending, **labels))
         figs.append(Figure(f"{op} error against N", figures.line_plot(
             ser, xlabel="nodes per side N", ylabel=f"relative {norm} error", logx=True, logy=True,
-            lines=_slopes(ser)), pd.DataFrame(data)))
+            lines=slopes(ser, (2, 4))), pd.DataFrame(data)))
     sections.append(Section(
         "Against resolution", f"Relative {norm} error of each operator on u = sin(2 pi x/L) sin(2 pi y/L), L = "
         "fixed, N nodes per side; SPH at a fixed support radius in units of the spacing. The solved problem is "
@@ -153,10 +132,14 @@ def build(study, results) -> Page:
         sections.append(growing)
     rows += [row("mass_leak", r.summary.get("mass_leak", math.nan) if r.ok else math.nan, r,
                  conservative=_laplacian(r) in (None, "brookshaw"),
-                 **({"sph.laplacian": _laplacian(r)} if _laplacian(r) else {})) for r in results.runs]
+                 **({"sph.laplacian": _laplacian(r)} if _laplacian(r) else {}))
+             for r in results.runs if r.task.func != time_error.SIMULATE]
     # operators alone, no time stepping: every quantity's time error is zero, so none is time-dominated
     rows = [dict(q, **time_error.fields(q["value"], 0.0)) for q in rows]
-    return Page(tuple(sections), quantities(rows), tuple(_conclusions(by_method, rows, norm)))
+    solved, said = solution.section(results, opts, tol, rows)
+    if solved is not None:
+        sections.append(solved)
+    return Page(tuple(sections), quantities(rows), tuple(said + _conclusions(by_method, rows, norm)))
 
 
 def _conclusions(by_method, rows, norm) -> list[Conclusion]:
@@ -255,19 +238,6 @@ def _resolution_runs(results) -> dict:
     return out
 
 
-def _slopes(ser) -> list[dict]:
-    """Reference slopes N^-2 and N^-4 through the first point of the first series."""
-    for s in ser:
-        x, y = np.asarray(s["x"], dtype=float), np.asarray(s["y"], dtype=float)
-        ok = np.isfinite(y) & (y > 0)
-        if ok.any():
-            x0, y0 = x[ok][0], y[ok][0]
-            xs = np.array([x.min(), x.max()])
-            return [{"label": "N^-2", "x": xs, "y": y0 * (xs / x0) ** -2, "style": "k:"},
-                    {"label": "N^-4", "x": xs, "y": y0 * (xs / x0) ** -4, "style": "k-."}]
-    return []
-
-
 def _disorder_section(results, norm, tol, factor, rows) -> Section:
     runs = results.select(group="disorder") + results.select(group="disorder-gmls") + results.select(group="n")
     laplacians = sorted({_laplacian(r) for r in runs}, key=lambda op: (op != "brookshaw", op))
@@ -294,7 +264,7 @@ def _disorder_section(results, norm, tol, factor, rows) -> Section:
                                 **{"sph.disorder": d, "sph.laplacian": lap}))
             figs.append(Figure(_disorder_figure(lap, op), figures.line_plot(
                 ser, xlabel="particles per side N", ylabel=f"relative {norm} error", logx=True, logy=True,
-                lines=_slopes(ser)), pd.DataFrame(data), "Mean over seeds, band: 95 % interval of the mean (Student t)."))
+                lines=slopes(ser, (2, 4))), pd.DataFrame(data), "Mean over seeds, band: 95 % interval of the mean (Student t)."))
     return Section("Against particle disorder", "Each particle displaced uniformly by up to +-d L0 per axis, "
                    "several seeds per level, for each SPH Laplacian (sph.laplacian): Brookshaw's (the seed's eq. 10) "
                    "and the GMLS operators exact for polynomials of degree 2 and 4. The seed's eq. (17) predicts "
@@ -331,7 +301,7 @@ def _growing_section(results, norm, tol, factor, rows) -> Section | None:
                    "derivative converges on disordered particles.",
                    figures=(Figure(GROWING_FIGURE, figures.line_plot(
                        ser, xlabel="particles per side N", ylabel=f"relative {norm} error", logx=True, logy=True,
-                       lines=_slopes(ser)), pd.DataFrame(data),
+                       lines=slopes(ser, (2, 4))), pd.DataFrame(data),
                        "Mean over seeds, band: 95 % interval of the mean (Student t)."),),
                    tables=(Table("Observed orders, support growing as N^(1/2)", pd.DataFrame(table)),))
 
@@ -361,9 +331,6 @@ def _over_seeds(runs, ns, op: str, norm: str, factor: float):
 
 
 def _mean_ci(values: np.ndarray) -> tuple[float, float]:
-    if values.size == 0:
-        return math.nan, math.nan
-    if values.size == 1:
-        return float(values[0]), 0.0
-    half = stats.t.ppf(0.975, values.size - 1) * values.std(ddof=1) / math.sqrt(values.size)
-    return float(values.mean()), float(half)
+    """The mean and its 95 % half-width (0 for one value: a single seed has no spread to show)."""
+    iv = ensemble.interval(values)
+    return iv["mean"], (0.0 if iv["n"] == 1 else iv["half"])

@@ -118,3 +118,28 @@ def test_the_section_fits_second_order_where_the_errors_fall_as_h_squared():
     assert got["solution_order_field"] == pytest.approx(2.0, abs=2e-3)  # the spline's own error is below 1e-5
     assert got["solution_error_separation"] == pytest.approx(0.01 * 0.25 ** 2, rel=1e-3)
     assert section is not None and "order 2.00" in said[-1].text
+
+
+def test_a_run_that_did_not_finish_is_named_in_its_rows_not_drawn_as_a_number():
+    ref = _run(spacing=0.125, group="solution-reference")
+    runs = [_run(spacing=h) for h in (1.0, 0.5)]
+    bad = _run(spacing=0.25)
+    bad.ok = bad.has_data = False
+    bad.status_text = lambda: "diverged at t = 3: c left (0, 1)"
+    rows = []
+    solution.section(_Results([ref, *runs, bad], {}), OPTS, 0.1, rows)
+    finest = next(r for r in rows if r["quantity"] == "solution_error_field")
+    assert math.isnan(finest["value"]) and "64 per side: diverged at t = 3" in finest["note"]
+
+
+def test_the_lead_conclusion_says_which_measure_converges_at_which_disorder():
+    ref = _run(spacing=0.125, group="solution-reference")
+    falling = [_run(spacing=h, t_sep=44.0 + 0.01 * h * _crossing(44.0, h), disorder=0.1, group="solution-disorder",
+                    F=(20.0 * (1 + 0.01 * h), 15.0), gain=1 + 0.1 * h) for h in (1.0, 0.5, 0.25)]
+    flat = [_run(spacing=h, t_sep=44.0 + 0.01 * _crossing(44.0, h), disorder=0.25, group="solution-disorder",
+                 F=(20.0 * (1 + 0.01 * h), 15.0), gain=1 + 0.1 * h) for h in (1.0, 0.5, 0.25)]
+    _, said = solution.section(_Results([ref, *falling, *flat], {}), OPTS, 0.1, [])
+    lead = said[0].text
+    assert "the separation time converges at +-0.1 L0 and not at +-0.25 L0" in lead
+    assert "the energy F at fixed times converges (order 1.00 at +-0.1 L0, 1.00 at +-0.25 L0)" in lead
+    assert "holds for the energy F at fixed times, the linear-regime field and the separation time (up to +-0.1 L0)" in lead

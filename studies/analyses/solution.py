@@ -207,11 +207,12 @@ def section(results, opts: dict, tol: float, rows: list) -> tuple[Section | None
             else:
                 o_time = {}
             pending = all(r.pending for r in s.runs)
-            note = "" if o["points"] >= 2 else "fewer than two errors"
+            bad = [f"{_n(r):g} per side: {r.status_text()}" for r in s.runs if not r.ok]
+            note = "; ".join(bad) if bad else ("" if o["points"] >= 2 else "fewer than two errors")
             rows.append(dict(row(f"solution_order_{m}", o["fit"], None, note=note, pending=pending, **s.labels()),
                              **o_time))
             finest = p[-1] if p else {}
-            rows.append(dict(row(f"solution_error_{m}", finest.get(m, math.nan), None, pending=pending,
+            rows.append(dict(row(f"solution_error_{m}", finest.get(m, math.nan), None, note=note, pending=pending,
                                  **s.labels()), **_time_fields(finest.get(m, math.nan), finest.get(f"{m}_shift"))))
             summary[(s, m)] = (o, o_time)
             table.append({"series": s.name, "measure": NAMES[m], "fit order": o["fit"],
@@ -288,13 +289,14 @@ def _conclusions(summary: dict) -> list[Conclusion]:
                 fails.append(f"the {NAMES[m]}")
             else:
                 parts.append(f"the {NAMES[m]} converges at " + say.prose([f"+-{s.disorder:g} L0" for s in up])
-                             + f" and not at " + say.prose([f"+-{s.disorder:g} L0" for s in down])
+                             + " and not at " + say.prose([f"+-{s.disorder:g} L0" for s in down])
                              + f" (order {levels(fixed)})")
                 partly.append(f"the {NAMES[m]} (up to +-{max(s.disorder for s in up):g} L0)")
         text = ("Under particle disorder, at the seed's fixed support ratio, SPH's (Brookshaw) Cahn-Hilliard solution "
                 f"against a spectral reference (an order above {CONVERGING:g} counts as converging): "
                 + "; ".join(parts) + ". So the seed's claim that its fourth derivative (eq. 12) is not sensitive "
-                "to disorder holds for " + (say.prose(holds + partly) if holds or partly else "no measure of the solution")
+                "to disorder holds for "
+                + (say.prose(holds + partly) if holds or partly else "no measure of the solution")
                 + (f" and not for {say.prose(fails)}" if fails else "")
                 + ", while the same operator's pointwise error grows with N (the disorder section below).")
         out.append(Conclusion(text, FIGURE.format(NAMES["separation"]), QUANTITIES))

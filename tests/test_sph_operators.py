@@ -154,3 +154,18 @@ def test_support_that_does_not_fit_the_domain_is_refused():
     sc = make_scene(domain={"size": [8.0, 32.0]}, sph={"support_radius": 4.5})
     with pytest.raises(ValueError, match=r"sph.support_radius = 4.5: allowed is at most 4"):
         operators.assemble(sc)
+
+
+def test_the_scene_schema_offers_exactly_the_engines_laplacians_and_solvers():
+    # the scene module does not import the SPH engine (it is light, the engine compiles numba code),
+    # so the names are written twice; this keeps the two lists one
+    import ast
+
+    from sphch import scene as scenes
+    from sphch.sph.method import SOLVERS
+    from sphch.sph.operators import LAPLACIANS
+
+    for key, engine in (("laplacian", LAPLACIANS), ("solver", SOLVERS)):
+        why = scenes.SCHEMA["sph"][key].check("no such name")
+        offered = {ast.literal_eval(x) for x in why.removeprefix("one of ").split(", ")}
+        assert offered == set(engine), key

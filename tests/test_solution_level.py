@@ -8,6 +8,7 @@ errors that fall as h^2 exactly.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -15,6 +16,7 @@ import pytest
 
 from studies.analyses import solution
 
+SCENES = Path(__file__).resolve().parent.parent / "studies" / "scenes"
 OPTS = {"solution_level": 0.5, "linear_time": 20.0, "energy_times": [60.0, 200.0]}
 L = 16.0
 
@@ -132,7 +134,8 @@ def test_a_run_that_did_not_finish_is_named_in_its_rows_not_drawn_as_a_number():
     assert math.isnan(finest["value"]) and "64 per side: diverged at t = 3" in finest["note"]
 
 
-def test_the_lead_conclusion_says_which_measure_converges_at_which_disorder():
+def test_the_lead_conclusion_says_which_measure_converges_at_which_disorder(monkeypatch):
+    monkeypatch.setattr(solution, "_disordered", lambda run: False)  # the fake runs have no particles
     ref = _run(spacing=0.125, group="solution-reference")
     falling = [_run(spacing=h, t_sep=44.0 + 0.01 * h * _crossing(44.0, h), disorder=0.1, group="solution-disorder",
                     F=(20.0 * (1 + 0.01 * h), 15.0), gain=1 + 0.1 * h) for h in (1.0, 0.5, 0.25)]
@@ -143,3 +146,24 @@ def test_the_lead_conclusion_says_which_measure_converges_at_which_disorder():
     assert "the separation time converges at +-0.1 L0 and not at +-0.25 L0" in lead
     assert "the energy F at fixed times converges (order 1.00 at +-0.1 L0, 1.00 at +-0.25 L0)" in lead
     assert "holds for the energy F at fixed times, the linear-regime field and the separation time (up to +-0.1 L0)" in lead
+
+
+def test_on_disordered_particles_the_reference_goes_through_the_runs_own_sampling():
+    # a run whose particles hold the exact field: its sampled field is S c(x_p), Shepard's interpolant,
+    # which differs from c on the grid by the sampling's own first-order error; the reference seen through
+    # the same S gives 0, the reference on the grid would charge the sampling to the run
+    from sphch import scene as scenes
+    from sphch.methods import get
+
+    sc = scenes.load(SCENES / "paper_periodic.toml", {"domain.size": [16, 16], "sph.disorder": 0.25})
+    disc = get("sph").discretize(sc)
+    x, mode = _mode(1.0)
+    X, Y = disc.points[:, 0], disc.points[:, 1]
+    exact = 0.4 + 0.005 * np.sin(2 * np.pi * X / L) * np.cos(4 * np.pi * Y / L)
+    run = _run(spacing=1.0)
+    run.scene = sc.data
+    run.arrays = {"times": np.array([20.0]), "x": x, "y": x, "c": disc.sample(exact)[None]}
+    ref = _run(spacing=0.125)
+    assert solution.field_error(run, ref, 20.0) < 1e-4
+    on_grid = np.linalg.norm(run.arrays["c"][0] - (0.4 + 0.005 * mode)) / np.linalg.norm(0.005 * mode)
+    assert on_grid > 0.02

@@ -7,16 +7,17 @@ at a finer spacing and a tighter tolerance (group ``solution-reference``). Three
 
 - ``separation``: |t_sep - t_sep,ref| / t_sep,ref, t_sep the first time max c - min c reaches
   ``solution_level`` (linear between outputs): the run's over its nodes, the reference's over the
-  run's sample grid (its field brought there at every output), so that both see the peaks of c
-  through the same node set;
+  same nodes (its field brought there at every output), so that both see the peaks of c through the
+  same node set;
 - ``energy``: max over ``energy_times`` of |F(t) - F_ref(t)| / |F_ref(t)|, F the method's own discrete
   energy;
 - ``field``: at ``linear_time`` (in the linear regime), ||c - c_ref|| / ||c_ref - mean c_ref|| on the
-  run's own sample grid, the reference brought there by its cubic spline (the reference is smooth
-  and finer, so that interpolation adds nothing measurable).
+  run's own sample grid, the reference brought to the run's nodes by its cubic spline (it is smooth
+  and finer, so that interpolation adds nothing measurable) and from there to the grid as the run's
+  field was: on disordered particles by the same Shepard sampling.
 
-Groups (``solution-`` + kind, each optionally with a ``-seeds`` twin holding the seeds without a
-tight rerun): ``n`` (SPH on the lattice, swept over spacing and ``sph.laplacian``), ``grid`` (the grid
+Groups (``solution-`` + kind, optionally a qualifier such as ``-gmls``, each optionally with a
+``-seeds`` twin holding the seeds without a tight rerun): ``n`` (SPH on the lattice, swept over spacing and ``sph.laplacian``), ``grid`` (the grid
 methods), ``support`` (SPH at one N over ``sph.support_radius``), ``disorder`` (SPH over spacing and
 ``sph.disorder``) and ``growing`` (SPH at one disorder, the support radius zipped with the spacing).
 The time error of a mean over seeds is that of the member with a tight rerun: the mean moved by
@@ -25,13 +26,16 @@ that member's change, reference rerun included.
 
 from __future__ import annotations
 
+import functools
+import json
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
-from sphch import metrics
+from sphch import methods, metrics
+from sphch import scene as scenes
 from sphch.grid import interpolate
 from sphch.validation import Key, in_range
 
@@ -83,7 +87,9 @@ def _n(run) -> float:
 
 
 def _kind(run) -> str:
-    return run.labels["group"].removeprefix(PREFIX).removesuffix(SEEDS_SUFFIX)
+    """n, grid, support, disorder or growing: the group's name after the prefix, up to its first '-'
+    (a group may add a qualifier, e.g. ``solution-disorder-gmls``, and the ``-seeds`` suffix)."""
+    return run.labels["group"].removeprefix(PREFIX).split("-")[0]
 
 
 def collect(results) -> tuple[object | None, list[Series]]:
@@ -107,12 +113,43 @@ def _at(run, name: str, t: float) -> float:
     return float(v[i[0]]) if i.size else math.nan
 
 
-def _on_grid(ref, run, i: int) -> np.ndarray:
-    """The reference's output i on the run's sample grid, by the reference's cubic spline."""
-    X, Y = np.meshgrid(run.arrays["x"], run.arrays["y"])
-    periodic = (run.scene["domain"]["boundary"] == "periodic",) * 2
+def _spline(ref, i: int, x, y) -> np.ndarray:
+    """The reference's output i at the points (x, y), by its cubic spline."""
+    periodic = (ref.scene["domain"]["boundary"] == "periodic",) * 2
     spacing = float(ref.arrays["x"][1] - ref.arrays["x"][0])
-    return interpolate(ref.arrays["c"][i], spacing, periodic, X, Y, order=3)
+    return interpolate(ref.arrays["c"][i], spacing, periodic, x, y, order=3)
+
+
+@functools.lru_cache(maxsize=64)
+def _particles(scene_json: str):
+    """(nodes (n, 2), sampling operator) of a disordered SPH run: the particles, and the Shepard sampling
+    that brings their values to the sample grid (Brookshaw's assembly: the particles and their volumes
+    do not depend on the Laplacian)."""
+    data = json.loads(scene_json)
+    data["sph"]["laplacian"] = "brookshaw"
+    disc = methods.get("sph").discretize(scenes.validate(data, "<solution level>"))
+    return disc.points, disc.sample
+
+
+def _disordered(run) -> bool:
+    return run.method == "sph" and float(run.scene["sph"]["disorder"]) > 0
+
+
+def _seen(ref, run, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """The reference's output i as the run sees its own field: (at the run's nodes, on its sample grid).
+
+    On a grid (and SPH on the lattice) the nodes are the sample grid. On disordered particles the
+    nodes are the particles, and the sample grid holds their Shepard interpolant, which smooths over
+    about one spacing: an error of first order in N that is the sampling's, not the solution's. So the
+    reference goes through the same sampling: its values at the particles, Shepard-sampled."""
+    if _disordered(run):
+        key = {k: v for k, v in run.scene.items() if k != "time"}
+        nodes, sample = _particles(json.dumps(key, sort_keys=True))
+        at = _spline(ref, i, nodes[:, 0], nodes[:, 1])
+        return at, sample(at)
+    X, Y = np.meshgrid(run.arrays["x"], run.arrays["y"])
+    grid = _spline(ref, i, X, Y)
+    return grid, grid
 
 
 def _index(run, t: float) -> int | None:
@@ -121,24 +158,26 @@ def _index(run, t: float) -> int | None:
 
 
 def field_error(run, ref, t: float) -> float:
-    """||c - c_ref|| / ||c_ref - mean c_ref|| at time t on the run's sample grid (NaN without that output)."""
+    """||c - c_ref|| / ||c_ref - mean c_ref|| at time t on the run's sample grid, the reference seen through
+    the run's own sampling (``_seen``); NaN without that output."""
     if not (run.has_data and ref.has_data):
         return math.nan
     i, j = _index(run, t), _index(ref, t)
     if i is None or j is None:
         return math.nan
-    c_ref = _on_grid(ref, run, j)
+    _, c_ref = _seen(ref, run, j)
+    c_ref = c_ref.reshape(run.arrays["c"][i].shape)
     return float(np.linalg.norm(run.arrays["c"][i] - c_ref) / np.linalg.norm(c_ref - c_ref.mean()))
 
 
 def reference_separation(ref, run, level: float) -> float:
-    """The reference's separation time seen at the run's nodes: max - min of the reference brought to the run's
-    sample grid at every output. A coarser node set misses the peaks of c by O(h^2) and so crosses later; seen at
-    its own finer nodes the reference would charge that sampling to the run's error."""
+    """The reference's separation time seen at the run's nodes: max - min of the reference at the run's
+    nodes (``_seen``) at every output. A coarser node set misses the peaks of c by O(h^2) and so crosses
+    later; seen at its own finer nodes the reference would charge that sampling to the run's error."""
     times = np.asarray(ref.arrays.get("times", []), dtype=float)
     if not times.size:
         return math.nan
-    spread = np.array([np.ptp(_on_grid(ref, run, i)) for i in range(len(times))])
+    spread = np.array([np.ptp(_seen(ref, run, i)[0]) for i in range(len(times))])
     return metrics.first_crossing(times, spread, level)
 
 
@@ -188,7 +227,7 @@ def section(results, opts: dict, tol: float, rows: list) -> tuple[Section | None
     ref, all_series = collect(results)
     if not all_series:
         return None, []
-    figs, table, summary = [], [], {}
+    figs, table, summary, finest_error = [], [], {}, {}
     by_n = [s for s in all_series if s.kind != "support"]
     points = {s: _points(results, s, ref, opts, _n) for s in by_n}
     for m in MEASURES:
@@ -215,6 +254,7 @@ def section(results, opts: dict, tol: float, rows: list) -> tuple[Section | None
             rows.append(dict(row(f"solution_error_{m}", finest.get(m, math.nan), None, note=note, pending=pending,
                                  **s.labels()), **_time_fields(finest.get(m, math.nan), finest.get(f"{m}_shift"))))
             summary[(s, m)] = (o, o_time)
+            finest_error[(s, m)] = finest.get(m, math.nan)
             table.append({"series": s.name, "measure": NAMES[m], "fit order": o["fit"],
                           "pairwise": ", ".join(f"{q:.2f}" for q in o["pairwise"]),
                           "error at the finest N": finest.get(m, math.nan),
@@ -244,7 +284,7 @@ def section(results, opts: dict, tol: float, rows: list) -> tuple[Section | None
                                 "Fit over every N; pairwise coarse to fine; the error at the finest N is the mean "
                                 "over seeds; the time error of an order is the change of the fit when every "
                                 "error moves by its tight rerun's change (docs/studies.md#time-error)."),))
-    return sec, _conclusions(summary)
+    return sec, _conclusions(summary, finest_error)
 
 
 def _description(ref, opts, support) -> str:
@@ -259,7 +299,7 @@ def _description(ref, opts, support) -> str:
             + ("; and SPH at one N against the support radius." if support else "."))
 
 
-def _conclusions(summary: dict) -> list[Conclusion]:
+def _conclusions(summary: dict, finest: dict) -> list[Conclusion]:
     """Which SPH solution measures converge under disorder and at what order, against the seed's claim; then
     every SPH series' orders."""
     sph = sorted({s for s, _ in summary if s.method == "sph"}, key=lambda s: (s.kind, s.laplacian, s.disorder))
@@ -299,6 +339,13 @@ def _conclusions(summary: dict) -> list[Conclusion]:
                 + (say.prose(holds + partly) if holds or partly else "no measure of the solution")
                 + (f" and not for {say.prose(fails)}" if fails else "")
                 + ", while the same operator's pointwise error grows with N (the disorder section below).")
+        for g in (s for s in sph if s.kind == "disorder" and s.laplacian != "brookshaw"):
+            twin = next((s for s in fixed if s.disorder == g.disorder), None)
+            if twin is not None:
+                text += (f" With {g.laplacian} at +-{g.disorder:g} L0 the errors at the finest N are "
+                         + say.prose([f"{say.num(finest[(g, m)], '.2g')} in the {NAMES[m]} (Brookshaw "
+                                      f"{say.num(finest[(twin, m)], '.2g')}), order {order(g, m)}" for m in MEASURES])
+                         + ".")
         out.append(Conclusion(text, FIGURE.format(NAMES["separation"]), QUANTITIES))
     rest = [f"{s.name}: " + say.prose([f"the {NAMES[m]} at order {order(s, m)}" for m in MEASURES]) for s in sph]
     out.append(Conclusion("Fit orders of the solution's errors against the spectral reference: " + "; ".join(rest)

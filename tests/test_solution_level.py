@@ -52,7 +52,18 @@ def _crossing(t_sep: float, spacing: float) -> float:
     return t_sep + 20 * (0.5 / m - 0.5)
 
 
-def test_the_three_errors_against_the_reference_are_their_closed_forms():
+@pytest.fixture
+def on_grid(monkeypatch):
+    """The fake runs' nodes are their sample grid and their sampling the identity (as for fd, spectral and
+    SPH on the lattice; the real discretization is taken in the last tests)."""
+    def view(run):
+        X, Y = np.meshgrid(run.arrays["x"], run.arrays["y"])
+        return np.column_stack([X.ravel(), Y.ravel()]), lambda v: v.reshape(X.shape)
+
+    monkeypatch.setattr(solution, "_view", view)
+
+
+def test_the_three_errors_against_the_reference_are_their_closed_forms(on_grid):
     ref = _run(spacing=0.25)
     got = solution.errors(_run(spacing=1.0, t_sep=44.44, F=(20.2, 14.7), gain=1.03), ref, OPTS)
     # both crossings seen at the run's nodes, where the mode peaks at about 0.906 of its maximum
@@ -65,7 +76,7 @@ def test_the_three_errors_against_the_reference_are_their_closed_forms():
     assert same["separation"] < 1e-5 and same["energy"] == 0 and same["field"] < 1e-4
 
 
-def test_the_reference_separation_is_seen_through_the_runs_nodes():
+def test_the_reference_separation_is_seen_through_the_runs_nodes(on_grid):
     # the same field sampled coarser peaks lower and crosses later: against the reference's own nodes a
     # perfect coarse run would read an error of about 0.4 %
     ref, run = _run(spacing=0.25), _run(spacing=1.0)
@@ -75,7 +86,7 @@ def test_the_reference_separation_is_seen_through_the_runs_nodes():
     assert solution.reference_separation(ref, run, 0.5) == pytest.approx(_crossing(44.0, 1.0), rel=1e-5)
 
 
-def test_a_run_without_the_linear_time_has_no_field_error():
+def test_a_run_without_the_linear_time_has_no_field_error(on_grid):
     ref = _run(spacing=0.25)
     got = solution.errors(_run(), ref, dict(OPTS, linear_time=21.0))
     assert math.isnan(got["field"]) and got["separation"] < 1e-5
@@ -92,7 +103,7 @@ class _Results:
         return [r for r in self.runs if all(r.labels.get(k) == v for k, v in labels.items())]
 
 
-def test_a_mean_over_seeds_takes_its_time_error_from_the_member_with_a_rerun():
+def test_a_mean_over_seeds_takes_its_time_error_from_the_member_with_a_rerun(on_grid):
     ref = _run(spacing=0.25, group="solution-reference")
     base = _crossing(44.0, 1.0)
     a = _run(t_sep=44.0 + 0.01 * base, seed=1)           # separation error 0.01
@@ -108,7 +119,7 @@ def test_a_mean_over_seeds_takes_its_time_error_from_the_member_with_a_rerun():
     assert bare["separation_shift"] is None
 
 
-def test_the_section_fits_second_order_where_the_errors_fall_as_h_squared():
+def test_the_section_fits_second_order_where_the_errors_fall_as_h_squared(on_grid):
     ref = _run(spacing=0.125, group="solution-reference")
     runs = [_run(spacing=h, t_sep=44.0 + 0.01 * h * h * _crossing(44.0, h), F=(20.0 * (1 + 0.01 * h * h), 15.0),
                  gain=1 + 0.1 * h * h) for h in (1.0, 0.5, 0.25)]
@@ -122,7 +133,7 @@ def test_the_section_fits_second_order_where_the_errors_fall_as_h_squared():
     assert section is not None and "order 2.00" in said[-1].text
 
 
-def test_a_run_that_did_not_finish_is_named_in_its_rows_not_drawn_as_a_number():
+def test_a_run_that_did_not_finish_is_named_in_its_rows_not_drawn_as_a_number(on_grid):
     ref = _run(spacing=0.125, group="solution-reference")
     runs = [_run(spacing=h) for h in (1.0, 0.5)]
     bad = _run(spacing=0.25)
@@ -134,8 +145,7 @@ def test_a_run_that_did_not_finish_is_named_in_its_rows_not_drawn_as_a_number():
     assert math.isnan(finest["value"]) and "64 per side: diverged at t = 3" in finest["note"]
 
 
-def test_the_lead_conclusion_says_which_measure_converges_at_which_disorder(monkeypatch):
-    monkeypatch.setattr(solution, "_disordered", lambda run: False)  # the fake runs have no particles
+def test_the_lead_conclusion_says_which_measure_converges_at_which_disorder(on_grid):
     ref = _run(spacing=0.125, group="solution-reference")
     falling = [_run(spacing=h, t_sep=44.0 + 0.01 * h * _crossing(44.0, h), disorder=0.1, group="solution-disorder",
                     F=(20.0 * (1 + 0.01 * h), 15.0), gain=1 + 0.1 * h) for h in (1.0, 0.5, 0.25)]
@@ -148,22 +158,27 @@ def test_the_lead_conclusion_says_which_measure_converges_at_which_disorder(monk
     assert "holds for the energy F at fixed times, the linear-regime field and the separation time (up to +-0.1 L0)" in lead
 
 
-def test_on_disordered_particles_the_reference_goes_through_the_runs_own_sampling():
-    # a run whose particles hold the exact field: its sampled field is S c(x_p), Shepard's interpolant,
-    # which differs from c on the grid by the sampling's own first-order error; the reference seen through
-    # the same S gives 0, the reference on the grid would charge the sampling to the run
+@pytest.mark.parametrize("method,overrides,sampling", [
+    ("sph", {"sph.disorder": 0.25}, 0.02),  # Shepard's interpolant from disordered particles
+    ("fem", {}, 0.01),                      # P1 from the vertices to the cell centres
+    ("fd", {}, 0.0),                        # nodes on the sample grid: the identity
+], ids=["sph-disordered", "fem", "fd"])
+def test_the_reference_goes_through_the_runs_own_nodes_and_sampling(method, overrides, sampling):
+    # a run whose nodes hold the exact field: its sampled field is sample(c(x_nodes)), which differs from c
+    # on the grid by the sampling's own error; the reference seen the same way gives 0, the reference on
+    # the grid would charge the sampling to the run
     from sphch import scene as scenes
     from sphch.methods import get
 
-    sc = scenes.load(SCENES / "paper_periodic.toml", {"domain.size": [16, 16], "sph.disorder": 0.25})
-    disc = get("sph").discretize(sc)
+    sc = scenes.load(SCENES / "paper_periodic.toml", {"domain.size": [16, 16], **overrides})
+    disc = get(method).discretize(sc)
     x, mode = _mode(1.0)
     X, Y = disc.points[:, 0], disc.points[:, 1]
     exact = 0.4 + 0.005 * np.sin(2 * np.pi * X / L) * np.cos(4 * np.pi * Y / L)
     run = _run(spacing=1.0)
-    run.scene = sc.data
+    run.method, run.scene = method, sc.data
     run.arrays = {"times": np.array([20.0]), "x": x, "y": x, "c": disc.sample(exact)[None]}
     ref = _run(spacing=0.125)
     assert solution.field_error(run, ref, 20.0) < 1e-4
     on_grid = np.linalg.norm(run.arrays["c"][0] - (0.4 + 0.005 * mode)) / np.linalg.norm(0.005 * mode)
-    assert on_grid > 0.02
+    assert on_grid > sampling if sampling else on_grid < 1e-12

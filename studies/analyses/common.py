@@ -39,6 +39,16 @@ def series(run: Run, name: str) -> tuple[np.ndarray, np.ndarray]:
     return t[:n], v[:n]
 
 
+def values_at(run: Run, name: str, times) -> np.ndarray:
+    """A per-output series of a run at the given output times (NaN where the run has no such output)."""
+    t, v = series(run, name)
+    out = []
+    for T in times:
+        j = np.flatnonzero(np.isclose(t, T, rtol=1e-9))
+        out.append(float(v[j[0]]) if j.size else math.nan)
+    return np.array(out)
+
+
 def aligned(a: Run, b: Run, name: str, window=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The times both runs have (within the window), with both runs' values there."""
     ta, va = series(a, name)

@@ -14,7 +14,8 @@ at a finer spacing and a tighter tolerance (group ``solution-reference``). Three
 - ``field``: at ``linear_time`` (in the linear regime), ||c - c_ref|| / ||c_ref - mean c_ref|| on the
   run's own sample grid, the reference brought to the run's nodes by its cubic spline (it is smooth
   and finer, so that interpolation adds nothing measurable) and from there to the grid as the run's
-  field was: on disordered particles by the same Shepard sampling.
+  field was, by the method's own ``sample`` (fem's interpolant from its vertices, SPH's Shepard
+  interpolant from disordered particles).
 
 Groups (``solution-`` + kind, optionally a qualifier such as ``-gmls``, each optionally with a
 ``-seeds`` twin holding the seeds without a tight rerun): ``n`` (SPH on the lattice, swept over spacing and ``sph.laplacian``), ``grid`` (the grid
@@ -42,7 +43,7 @@ from sphch.validation import Key, in_range
 from .. import conclusions as say
 from .. import ensemble, figures, time_error
 from ..page import Conclusion, Figure, Section, Table
-from .common import CONVERGING, orders, row, separation_time, series, slopes
+from .common import CONVERGING, orders, row, separation_time, slopes, values_at
 
 PREFIX, REFERENCE, SEEDS_SUFFIX = "solution-", "solution-reference", "-seeds"
 MEASURES = ("separation", "energy", "field")
@@ -107,12 +108,6 @@ def collect(results) -> tuple[object | None, list[Series]]:
     return ref, [Series(*k, tuple(v)) for k, v in by.items()]
 
 
-def _at(run, name: str, t: float) -> float:
-    ts, v = series(run, name)
-    i = np.flatnonzero(np.isclose(ts, t, rtol=1e-9))
-    return float(v[i[0]]) if i.size else math.nan
-
-
 def _spline(ref, i: int, x, y) -> np.ndarray:
     """The reference's output i at the points (x, y), by its cubic spline."""
     periodic = (ref.scene["domain"]["boundary"] == "periodic",) * 2
@@ -120,36 +115,35 @@ def _spline(ref, i: int, x, y) -> np.ndarray:
     return interpolate(ref.arrays["c"][i], spacing, periodic, x, y, order=3)
 
 
-@functools.lru_cache(maxsize=64)
-def _particles(scene_json: str):
-    """(nodes (n, 2), sampling operator) of a disordered SPH run: the particles, and the Shepard sampling
-    that brings their values to the sample grid (Brookshaw's assembly: the particles and their volumes
-    do not depend on the Laplacian)."""
-    data = json.loads(scene_json)
-    data["sph"]["laplacian"] = "brookshaw"
-    disc = methods.get("sph").discretize(scenes.validate(data, "<solution level>"))
+@functools.lru_cache(maxsize=128)
+def _discretized(method: str, space_json: str):
+    """(nodes (n, 2), sample) of a run's discretization, from its scene without the time settings (a
+    tight rerun shares them): where its field lives and how its values reach the sample grid. SPH is
+    assembled with Brookshaw's Laplacian: its particles and Shepard volumes, and so both, do not depend
+    on the Laplacian."""
+    data = json.loads(space_json)
+    if method == "sph":
+        data["sph"]["laplacian"] = "brookshaw"
+    disc = methods.get(method).discretize(scenes.validate(data, "<solution level>"))
     return disc.points, disc.sample
 
 
-def _disordered(run) -> bool:
-    return run.method == "sph" and float(run.scene["sph"]["disorder"]) > 0
+def _view(run):
+    return _discretized(run.method, json.dumps({k: v for k, v in run.scene.items() if k != "time"}, sort_keys=True))
 
 
 def _seen(ref, run, i: int) -> tuple[np.ndarray, np.ndarray]:
     """The reference's output i as the run sees its own field: (at the run's nodes, on its sample grid).
 
-    On a grid (and SPH on the lattice) the nodes are the sample grid. On disordered particles the
-    nodes are the particles, and the sample grid holds their Shepard interpolant, which smooths over
-    about one spacing: an error of first order in N that is the sampling's, not the solution's. So the
-    reference goes through the same sampling: its values at the particles, Shepard-sampled."""
-    if _disordered(run):
-        key = {k: v for k, v in run.scene.items() if k != "time"}
-        nodes, sample = _particles(json.dumps(key, sort_keys=True))
-        at = _spline(ref, i, nodes[:, 0], nodes[:, 1])
-        return at, sample(at)
-    X, Y = np.meshgrid(run.arrays["x"], run.arrays["y"])
-    grid = _spline(ref, i, X, Y)
-    return grid, grid
+    Each method's field lives at its nodes (cell centres, fem's vertices, the particles) and reaches the
+    sample grid by the method's own ``sample``: the identity where the nodes are the grid, fem's
+    interpolant from its vertices, SPH's Shepard interpolant from disordered particles (which smooths
+    over about one spacing: an error of first order in N). Those are the sampling's errors, not the
+    solution's, so the reference goes the same way: its values at the run's nodes, then the run's
+    sampling."""
+    nodes, sample = _view(run)
+    at = _spline(ref, i, nodes[:, 0], nodes[:, 1])
+    return at, sample(at)
 
 
 def _index(run, t: float) -> int | None:
@@ -187,10 +181,10 @@ def errors(run, ref, opts: dict) -> dict:
         return dict.fromkeys(MEASURES, math.nan)
     level = opts["solution_level"]
     t_ref = reference_separation(ref, run, level)
-    energy = [abs(_at(run, "energy", t) - _at(ref, "energy", t)) / abs(_at(ref, "energy", t))
-              for t in opts["energy_times"]]
+    F, F_ref = values_at(run, "energy", opts["energy_times"]), values_at(ref, "energy", opts["energy_times"])
+    energy = np.abs(F - F_ref) / np.abs(F_ref)
     return {"separation": abs(separation_time(run, level) - t_ref) / t_ref,
-            "energy": max(energy) if energy and all(math.isfinite(e) for e in energy) else math.nan,
+            "energy": float(energy.max()) if energy.size and np.all(np.isfinite(energy)) else math.nan,
             "field": field_error(run, ref, opts["linear_time"])}
 
 

@@ -25,7 +25,7 @@ from sphch.validation import Key, in_range
 from .. import conclusions as say
 from .. import figures
 from ..page import Conclusion, Figure, Page, Section, Table, quantities
-from .common import HEALTH, health_rows, health_table, label, row, separation_time, series
+from .common import HEALTH, health_rows, health_table, label, row, separation_time, series, values_at
 
 OPTIONS = {
     "reference": Key(str, "converged", "the setting (group suffix) of the time-converged runs", None),
@@ -38,15 +38,6 @@ QUANTITIES = ("t_sep_time_error", "energy_time_error", *HEALTH)
 def _split(group: str) -> tuple[str, str]:
     case, _, setting = group.rpartition("-")
     return case, setting
-
-
-def _energy_at(run, times) -> np.ndarray:
-    t, F = series(run, "energy")
-    out = []
-    for T in times:
-        j = np.flatnonzero(np.isclose(t, T, rtol=1e-9))
-        out.append(float(F[j[0]]) if j.size else math.nan)
-    return np.array(out)
 
 
 def _key(run) -> tuple:
@@ -68,8 +59,8 @@ def build(study, results) -> Page:
             ref = refs.get(_key(r))
             ts_ref = separation_time(ref, level) if ref is not None and ref.ok else math.nan
             ts = separation_time(r, level) if r.ok else math.nan
-            F_ref = _energy_at(ref, late) if ref is not None and ref.ok else np.full(len(late), math.nan)
-            F = _energy_at(r, late) if r.ok else np.full(len(late), math.nan)
+            F_ref = values_at(ref, "energy", late) if ref is not None and ref.ok else np.full(len(late), math.nan)
+            F = values_at(r, "energy", late) if r.ok else np.full(len(late), math.nan)
             entry = {"case": case, "setting": setting, "run": label(r), "scheme": r.scene["time"]["scheme"],
                      "tolerance": r.scene["time"]["tolerance"], "t_sep": ts, "steps": r.summary.get("steps"),
                      "Newton": r.summary.get("newton_iterations"), "Krylov": r.summary.get("krylov_iterations"),

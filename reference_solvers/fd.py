@@ -32,12 +32,14 @@ for any dt, nothing to factorise or cache. On the seed's 100 x 100 periodic grid
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pde
 from scipy import sparse
 
 from sphch.discretization import Discretization, Method
-from sphch.grid import resample
+from sphch.grid import five_point_laplacian, resample
 from sphch.scene import Scene
 from sphch.thermo import FreeEnergy, WallLaw
 from sphch.transforms import CellTransform, wavenumbers
@@ -76,24 +78,9 @@ def wetting_expression(wall: WallLaw, fe: FreeEnergy) -> str:
     return f"{wall.coefficient * wall.cos_alpha / (2 * fe.kappa)!r} * value**2"
 
 
-def _second_difference(n: int, h: float, periodic: bool) -> sparse.csr_matrix:
-    """The 1D stencil (1, -2, 1) / h^2 with wrapped or mirrored ghost cells."""
-    main = np.full(n, -2.0)
-    if not periodic:
-        main[[0, -1]] = -1.0  # ghost = boundary cell
-    D = sparse.diags([np.ones(n - 1), main, np.ones(n - 1)], [-1, 0, 1], format="lil")
-    if periodic:
-        D[0, n - 1] = D[n - 1, 0] = 1.0
-    return (D / (h * h)).tocsr()
-
-
 def laplacian(scene: Scene) -> sparse.csr_matrix:
-    """The 5-point Laplacian on nodes ordered row-major over (j, i), node k = j nx + i."""
-    ny, nx = scene.shape()
-    h = scene.spacing
-    px, py = scene.periodic
-    return (sparse.kron(sparse.identity(ny), _second_difference(nx, h, px))
-            + sparse.kron(_second_difference(ny, h, py), sparse.identity(nx))).tocsr()
+    """The 5-point Laplacian with py-pde's ghost cells (``sphch.grid.five_point_laplacian``)."""
+    return five_point_laplacian(scene)
 
 
 def symbol(scene: Scene) -> np.ndarray:
@@ -165,6 +152,7 @@ def discretize(scene: Scene) -> Discretization:
         sample=sample,
         lap_bound=float(lam.max()),
         stats=stats,
+        matrices=functools.cache(lambda: (L, (L @ L).tocsr())),
     )
 
 

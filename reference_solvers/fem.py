@@ -51,6 +51,7 @@ with more steps (``bench/bench_fem.py`` measures both).
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -315,6 +316,13 @@ def _lattice_resolvent(a: Assembly, consistent: bool, stats: dict):
     return solve, lambda v: -inv_mass(K @ v), precondition
 
 
+def _lumped_matrices(a: Assembly):
+    """Lmu = -W^-1 K and Lmu^2 with the lumped mass: the operators themselves for the lumped mass,
+    their sparse approximation for the consistent one (whose inverse mass is dense)."""
+    L = (-sp.diags_array(1.0 / a.weights) @ a.stiffness).tocsr()
+    return L, (L @ L).tocsr()
+
+
 def discretize(scene: Scene) -> Discretization:
     layout = Layout.from_scene(scene)
     consistent = scene["fem"]["mass"] == "consistent"
@@ -336,6 +344,7 @@ def discretize(scene: Scene) -> Discretization:
         lap_bound=_lap_bound(layout, consistent),
         stats=stats,
         precondition=precondition,
+        matrices=functools.cache(lambda: _lumped_matrices(a)),
     )
 
 

@@ -12,10 +12,12 @@ such basis, so ``wall`` sides are refused.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from sphch.discretization import Discretization, Method
-from sphch.grid import centres, node_axes, sample_axes
+from sphch.grid import centres, five_point_matrices, node_axes, sample_axes
 from sphch.scene import Scene
 from sphch.transforms import CellTransform, wavenumbers
 
@@ -101,6 +103,9 @@ def discretize(scene: Scene) -> Discretization:
         gradient_energy=gradient_energy,
         sample=sample,
         lap_bound=float(k2.max()),
+        # the Laplacian is dense; its sparse stand-in agrees at long waves and is within (pi/2)^2 at the
+        # shortest, which GMRES corrects
+        matrices=functools.cache(lambda: five_point_matrices(scene)),
     )
 
 

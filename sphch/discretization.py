@@ -31,6 +31,11 @@ approximation of the same inverse, cheaper than ``solve``. A scheme that only ne
 resolvent as the preconditioner of its own Krylov method (Newton's, ``schemes.newton``) calls
 that instead (``approximate_solve``): an outer Krylov method corrects what the approximation
 misses, so solving the inner system exactly buys nothing.
+
+A method may also hand over ``matrices()``: Lmu and Lmu Lc as sparse matrices (exact, or a sparse
+approximation of a method whose operators are not sparse), from which Newton's method assembles
+its Jacobian with the variable f'' where the resolvent at one S is too far from it (deep
+quenches; docs/schemes.md).
 """
 
 from __future__ import annotations
@@ -71,6 +76,8 @@ class Discretization:
     lap_mu_raw: Callable[[Vector], Vector] | None = None
     # a fixed linear approximation of solve, for a preconditioner (None: solve itself)
     precondition: Callable[[float, float, Vector], Vector] | None = None
+    # () -> (Lmu, Lmu Lc) as scipy sparse matrices, or a sparse approximation (None: none offered)
+    matrices: Callable[[], tuple] | None = None
 
     @property
     def raw_lap_mu(self) -> Callable[[Vector], Vector]:

@@ -2,13 +2,15 @@
 
 Every method reports its fields on the same kind of grid: cell centres
 ((i + 1/2) s, (j + 1/2) s) of spacing s = ``output.sample_spacing``, array shape
-(ny, nx), index [j, i]. Metrics only ever see such grids.
+(ny, nx), index [j, i]. Metrics only ever see such grids. The 5-point Laplacian on the
+scene's own cell-centred nodes lives here too: fd's operator, and the sparse stand-in
+other methods on those nodes hand Newton's Jacobian factorisation.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
+from scipy import ndimage, sparse
 
 from .scene import Scene
 
@@ -56,3 +58,30 @@ def resample(field: np.ndarray, scene: Scene, spacing: float) -> np.ndarray:
     xs, ys = sample_axes(scene)
     X, Y = np.meshgrid(xs, ys)
     return interpolate(field, spacing, scene.periodic, X, Y, order=1)
+
+
+def _second_difference(n: int, h: float, periodic: bool) -> sparse.csr_matrix:
+    """The 1D stencil (1, -2, 1) / h^2 with wrapped or mirrored ghost cells."""
+    main = np.full(n, -2.0)
+    if not periodic:
+        main[[0, -1]] = -1.0  # ghost = boundary cell
+    D = sparse.diags([np.ones(n - 1), main, np.ones(n - 1)], [-1, 0, 1], format="lil")
+    if periodic:
+        D[0, n - 1] = D[n - 1, 0] = 1.0
+    return (D / (h * h)).tocsr()
+
+
+def five_point_laplacian(scene: Scene) -> sparse.csr_matrix:
+    """The 5-point Laplacian on the scene's cell centres ordered row-major over (j, i), node k = j nx + i:
+    a periodic axis wraps, any other side mirrors its boundary cell (the cell-centred n.grad v = 0)."""
+    ny, nx = scene.shape()
+    h = scene.spacing
+    px, py = scene.periodic
+    return (sparse.kron(sparse.identity(ny), _second_difference(nx, h, px))
+            + sparse.kron(_second_difference(ny, h, py), sparse.identity(nx))).tocsr()
+
+
+def five_point_matrices(scene: Scene) -> tuple[sparse.csr_matrix, sparse.csr_matrix]:
+    """L and L L for the 5-point L: the ``matrices`` of a ``Discretization`` on the scene's cell centres."""
+    L = five_point_laplacian(scene)
+    return L, (L @ L).tocsr()

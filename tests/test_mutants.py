@@ -25,6 +25,7 @@ import pytest
 import reference_solvers.fd as fd_mod
 import reference_solvers.fem as fem_mod
 import reference_solvers.spectral as spectral_mod
+import sphch.grid as grid_mod
 import sphch.sph.boundaries as sph_boundaries
 import sphch.sph.neighbours as sph_neighbours
 import sphch.sph.operators as sph_operators
@@ -258,8 +259,8 @@ MUTANTS = [
                                                                     _scaled(fd_mod.wall_measure, -1.0))),
     ("sph: mirror off by one node", "sph", lambda mp: mp.setattr(sph_neighbours, "mirror_images",
                                                                  _mirror_off_by_one(sph_neighbours.mirror_images))),
-    ("fd: ghost cell off by one", "fd", lambda mp: mp.setattr(fd_mod, "_second_difference",
-                                                              _ghost_off_by_one(fd_mod._second_difference))),
+    ("fd: ghost cell off by one", "fd", lambda mp: mp.setattr(grid_mod, "_second_difference",
+                                                              _ghost_off_by_one(grid_mod._second_difference))),
     ("shared: kappa halved in mu", "spectral", lambda mp: mp.setattr(Model, "mu", _kappa_halved_in_mu)),
     ("sph: mass leak (one row of L x 1.5)", "sph", lambda mp: mp.setattr(sph_operators, "brookshaw",
                                                                          _one_row(sph_operators.brookshaw, 1.5))),

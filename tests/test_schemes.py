@@ -111,17 +111,48 @@ def test_a_field_outside_the_spinodal_decays_to_uniform_and_the_run_ends_ok(meth
     assert np.ptp(c) < 1e-9 and abs(c.mean() - 0.07) < 1e-12
 
 
-def test_newton_follows_a_deep_quench_through_the_forming_of_its_phases():
-    """kT = 0.05: bulk c falls to about 1e-9 around t = 22 (24^2, fd). With a fixed Krylov tolerance
-    of 1e-2 Newton's updates stalled there: 92 and 95 steps rejected for a failed nonlinear solve in
-    two runs, one of which ran out of its 1000 tried steps; the forcing term rejected 1 to 15 in 24
-    runs (the runs are not bit-reproducible, and this one is chaotic), so the bound is 40."""
-    summary, _ = run.simulate(_paper(**{"free_energy.kT": 0.05, "time.t_end": 30.0, "time.outputs": [30],
-                                        "time.max_steps": 1000}), "fd")
+def test_newton_follows_a_deep_quench_through_the_forming_of_its_phases_and_the_coarsening_after():
+    """kT = 0.05: bulk c falls to about 1e-9 around t = 22 (24^2, fd). With the resolvent as Newton's only
+    preconditioner the steps collapsed once the phases had formed (to 1e-5 and below near t = 50-75, where
+    GMRES reached its cap at every update); with the Jacobian's factorisation where the resolvent falls
+    short the run coarsens to t = 150 in about a thousand steps. At the end the two bulk phases sit
+    where a uniform chemical potential puts them: for the log potential far in a phase,
+    kT ln c_A = mu - omega and kT ln(1 - c_B) = -mu - omega, so whatever mu (Gibbs-Thomson) is, the
+    geometric mean of the two distances is the binodal's exp(-omega / kT). Measured: 10^-0.30 of it
+    (c_A 2.4 times it, 1 - c_B 0.10 times), at the defaults and at tolerance 1e-4 alike."""
+    summary, _ = run.simulate(_paper(**{"free_energy.kT": 0.05, "time.t_end": 150.0, "time.outputs": [30, 150],
+                                        "time.max_steps": 3000}), "fd")
     assert summary["status"] == "ok", summary["reason"]
-    assert summary["rejections"].get("nonlinear", 0) <= 40, summary["rejections"]
-    # the phases have formed (the bulk's own extremes swing by decades: docs/known-limits.md)
-    assert summary["c_min"][-1] < 1e-3 and summary["c_max"][-1] > 1.0 - 1e-3, (summary["c_min"], summary["c_max"])
+    assert summary["jacobian_factorisations"] > 0
+    fe = FreeEnergy.from_scene(_paper(**{"free_energy.kT": 0.05}))
+    low, _ = fe.binodal
+    c_a, c_b = summary["c_min"][-1], 1.0 - summary["c_max"][-1]
+    assert abs(0.5 * math.log10(c_a * c_b / low**2)) < 0.5, (c_a, c_b, low)
+    assert abs(summary["mass_drift"]) < 1e-12
+
+
+def test_the_jacobians_factorisation_solves_a_newton_update_the_resolvent_cannot():
+    """A linear system of the kT = 0.05 run above (24^2, fd, t ~ 40: D from -1.8 to 1.1e10, the first
+    the resolvent fell short on; recorded in tests/data). Preconditioned by the resolvent at one S,
+    GMRES stops at a residual near its tolerance 1e-4 with the update 10 % wrong (the bulk's rows hide
+    its error); with the sparse LU of J the update is the dense solve's to round-off."""
+    d = np.load(Path(__file__).parent / "data" / "deep_quench_newton_system.npz")
+    sc = _paper(**{"free_energy.kT": 0.05})
+    disc = get("fd").discretize(sc)
+    fe = FreeEnergy.from_scene(sc)
+    model = schemes.Model(disc, fe, None)
+    (a, h, kh, rtol), D, rhs = (float(d[k]) for k in ("a", "h", "kh", "rtol")), d["D"], d["rhs"]
+    J = np.column_stack([a * e - h * fe.M * disc.lap_mu(D * e - kh * disc.lap_c(e)) for e in np.eye(disc.n)])
+    exact = np.linalg.solve(J, rhs)
+
+    def error(lu):
+        traj = schemes.Trajectory()
+        x = newton.jacobian_solve(model, a, h, kh, D, rhs, traj, rtol, lu)
+        return np.abs(x - exact).max() / np.abs(exact).max(), traj.factorisations
+
+    assert error(None) == (pytest.approx(0.1, rel=0.5), 0)
+    err, factorisations = error(newton.Factorisation())
+    assert factorisations == 1 and err < 1e-10
 
 
 def test_stabilised_bdf2_reports_its_lag_on_a_deep_quench():
@@ -249,3 +280,4 @@ def test_newton_update_keeps_mass_and_the_open_interval_and_is_newton_in_the_log
     assert 0.9 <= far[0] / (0.5e-3 * np.exp(-3.0)) <= 1.1 and abs(w2 @ far - w2 @ two) < 1e-15
     got, bent = newton._update(c, delta, W, singular=False)
     assert np.array_equal(got, c + delta) and bent == 0.0
+

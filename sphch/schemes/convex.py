@@ -78,11 +78,12 @@ class ConvexEuler:
         self.history: list[tuple[float, np.ndarray]] = []
         self._rate0 = None
         self._contraction = 1.0  # of the last Newton solve: lets the next one stop after one update
+        self._lu = newton.Factorisation()
 
     # -- shared pieces ------------------------------------------------------
     def _solve(self, alpha, base, explicit, h, kappa_h, guess, theta, star):
         """Newton from ``guess`` moved to the mass of c^n (extrapolations carry round-off in it)."""
-        system = newton.System(self.split, alpha, base, explicit, h, kappa_h, theta, star)
+        system = newton.System(self.split, alpha, base, explicit, h, kappa_h, theta, star, self._lu)
         current = self.history[-1][1]
         W = self.model.disc.weights
         guess = with_mass(guess, W, float(W @ current))

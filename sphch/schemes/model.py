@@ -41,6 +41,7 @@ class Trajectory:
     newton: int = 0                    # Newton iterations (convex splitting)
     krylov: int = 0                    # Krylov iterations inside them
     newton_max: int = 0                # most Newton iterations in one step
+    factorisations: int = 0            # sparse LUs of Newton's Jacobian (where the resolvent fell short)
     lag_max: float = 0.0               # stabilised schemes: largest stabilisation defect / tolerance
     dt_history: list = field(default_factory=list)  # (t, dt) of each accepted step
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
 from scipy.sparse import linalg as spla
 
 from ..discretization import with_mass
@@ -50,6 +51,8 @@ FORCING = 0.1
 KRYLOV_RESTART = 40
 KRYLOV_CYCLES = 5
 MAX_NEWTON = 12
+# GMRES iterations a stale factorisation of the Jacobian may take before it is made anew
+STALE_ITERATIONS = 20
 CAP_FACTOR = 1.0  # S is capped at CAP_FACTOR kappa lap_bound
 
 
@@ -67,6 +70,7 @@ class System:
     kappa_h: float
     theta: float = 0.0        # share of the explicit force at the new level: theta J_E (c - star)
     star: np.ndarray | None = None
+    lu: Factorisation | None = None   # the run's Jacobian factorisation, where the resolvent fell short
 
     def residual(self, c):
         disc, M = self.split.model.disc, self.split.model.fe.M
@@ -129,33 +133,75 @@ def _update(c, delta, W, singular: bool) -> tuple[np.ndarray, float]:
     return new, float(np.max(np.abs(new - c - delta)))
 
 
-def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: float):
-    """x with J x = rhs, J v = a v - h M Lmu (D v - kh Lc v): GMRES to ``rtol`` preconditioned by the
-    resolvent at one S with the diagonal scaling of ``_preconditioner``: Newton's update."""
-    disc, M = model.disc, model.fe.M
-    n = disc.n
-    S, lam = _preconditioner(D, ladder_up(CAP_FACTOR * model.fe.kappa * disc.lap_bound))
-
-    def jac(v):
-        return a * v - h * M * disc.lap_mu(D * v - kh * disc.lap_c(v))
-
-    def prec(r):
-        counts.solves += 1
-        x = implicit_inverse(disc, r, h, M, S, kh, a, approximate=True)
-        return x if lam is None else x / lam
-
+def _gmres(jac, rhs, prec, rtol, counts, iterations: int = KRYLOV_RESTART * KRYLOV_CYCLES
+           ) -> tuple[np.ndarray, bool]:
+    """GMRES (scipy) on J x = rhs with the preconditioner ``prec``: x, and whether it reached ``rtol``."""
+    n = rhs.size
     iters = [0]
 
     def tick(_):
         iters[0] += 1
 
-    x, _ = spla.gmres(spla.LinearOperator((n, n), matvec=jac, dtype=float), rhs,
-                      M=spla.LinearOperator((n, n), matvec=prec, dtype=float),
-                      rtol=rtol, atol=0.0, restart=KRYLOV_RESTART, maxiter=KRYLOV_CYCLES,
-                      callback=tick, callback_type="pr_norm")
+    restart = min(KRYLOV_RESTART, iterations)
+    x, info = spla.gmres(spla.LinearOperator((n, n), matvec=jac, dtype=float), rhs,
+                         M=spla.LinearOperator((n, n), matvec=prec, dtype=float),
+                         rtol=rtol, atol=0.0, restart=restart, maxiter=max(iterations // restart, 1),
+                         callback=tick, callback_type="pr_norm")
     counts.krylov += iters[0]
     if not np.all(np.isfinite(x)):
         raise NewtonFailure("Krylov solution not finite")
+    return x, info == 0
+
+
+class Factorisation:
+    """The last sparse LU of Newton's Jacobian in a run, J = a I - h M (Lmu D - kh Lmu Lc), from the
+    method's ``matrices``: J itself where they are the method's operators, a sparse approximation
+    where they are not. Kept between solves: a Jacobian of an earlier step (another D, another
+    step) still preconditions the next ones within ``STALE_ITERATIONS`` GMRES iterations, until it
+    does not and is made anew."""
+
+    def __init__(self):
+        self.solve = None
+
+    def refresh(self, disc, a: float, hM: float, kh: float, D, counts):
+        Lmu, LmuLc = disc.matrices()
+        J = a * sparse.identity(disc.n, format="csc") - hM * (Lmu @ sparse.diags_array(D)) + (hM * kh) * LmuLc
+        self.solve = spla.splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A").solve
+        counts.factorisations += 1
+        return self.solve
+
+
+def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: float,
+                   lu: Factorisation | None = None):
+    """x with J x = rhs, J v = a v - h M Lmu (D v - kh Lc v): Newton's update.
+
+    GMRES to ``rtol`` preconditioned by the resolvent at one S with the diagonal scaling of
+    ``_preconditioner``. Where that does not reach ``rtol`` (the variable D of a deep quench,
+    whose bulk phases lie decades closer to 0 and 1 than the resolvent at one S sees) and the
+    method offers ``matrices``, GMRES is preconditioned by a sparse LU of J instead (``lu``), and
+    from then on the run's solves go to the factorisation: its last one while that converges
+    within ``STALE_ITERATIONS``, a new one at this J otherwise (one iteration where the matrices
+    are the method's own). The resolvent comes first because a factorisation costs ten and more
+    of its GMRES solves where those converge (docs/schemes.md has the numbers)."""
+    disc, M = model.disc, model.fe.M
+
+    def jac(v):
+        return a * v - h * M * disc.lap_mu(D * v - kh * disc.lap_c(v))
+
+    if lu is not None and disc.matrices is not None and lu.solve is not None:
+        x, converged = _gmres(jac, rhs, lu.solve, rtol, counts, STALE_ITERATIONS)
+    else:
+        S, lam = _preconditioner(D, ladder_up(CAP_FACTOR * model.fe.kappa * disc.lap_bound))
+
+        def prec(r):
+            counts.solves += 1
+            y = implicit_inverse(disc, r, h, M, S, kh, a, approximate=True)
+            return y if lam is None else y / lam
+
+        x, converged = _gmres(jac, rhs, prec, rtol, counts)
+    if converged or lu is None or disc.matrices is None:
+        return x
+    x, _ = _gmres(jac, rhs, lu.refresh(disc, a, h * M, kh, D, counts), rtol, counts)
     return x
 
 
@@ -183,7 +229,8 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
     R = system.residual(c)
     rho, previous, rtol = contraction, None, KRYLOV_RTOL
     for it in range(1, MAX_NEWTON + 1):
-        delta = jacobian_solve(split.model, a, h, kh, split.curvature(c, system.theta), -R, counts, rtol)
+        delta = jacobian_solve(split.model, a, h, kh, split.curvature(c, system.theta), -R, counts, rtol,
+                               system.lu)
         counts.newton += 1
         delta = with_mass(delta, W, 0.0)
         updated, bent = _update(c, delta, W, split.model.fe.singular)

@@ -21,12 +21,14 @@ inside the interface width. Smoothing with the simulation kernel instead (suppor
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy.sparse import linalg as spla
 
 from . import boundaries, kernels
 from ..discretization import Discretization, Method
-from ..grid import sample_axes
+from ..grid import five_point_matrices, sample_axes
 from .operators import Assembly, assemble, shepard_matrix
 from .resolvent import KrylovResolvent, LUResolvent, lattice_symbol
 from ..transforms import wavenumbers
@@ -132,6 +134,9 @@ def discretize(scene) -> Discretization:
         stats=solve.stats,
         lap_mu_raw=lambda v: L @ v,
         precondition=getattr(solve, "approximation", None),
+        # the particles are the lattice's cells in its order (displaced, under disorder): its 5-point
+        # stencil stands in for L, whose ~30 neighbours a row cost ten times as much to factorise
+        matrices=functools.cache(lambda: five_point_matrices(scene)),
     )
 
 

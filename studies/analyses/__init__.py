@@ -10,6 +10,6 @@ from .common import HEALTH
 
 DECLARED = {
     "stability": ("dt_ratio", "stable_at_every_step_tried", "survived", "silent_failure", "lagging_dynamics",
-                  "mass_drift"),
+                  "binodal_gap", "binodal_mean_gap", "mass_drift"),
     "work_precision": ("field_error", "omega_error"),
 }

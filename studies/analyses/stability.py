@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pandas as pd
+from scipy import ndimage
 
 from sphch import scene as scenes
 from sphch.thermo import FreeEnergy
@@ -28,7 +29,42 @@ OPTIONS = {
     "safeguards": Key(list, [], "groups that switch a safeguard on and off", None),
     "window_fraction": Key((int, float), 1 / 60, "epsilon against the reference over t in [f t_end, t_end]",
                            in_range(0, 1, hi_open=True)),
+    "binodal_cases": Key(list, [], "hard cases whose bulk phases at t_end are measured against the binodal", None),
 }
+
+
+BULK_DEPTH = 2.0  # interface widths: a node this far from the other phase counts as bulk
+
+
+def bulk_phases(c: np.ndarray, scene: dict, fe: FreeEnergy) -> tuple[float, float]:
+    """The median of c over the nodes of the c < 1/2 phase and of 1 - c over those of the other, each
+    at least ``BULK_DEPTH`` interface widths from the other phase (NaN where there are none): the bulk,
+    not the extremes, which on grids of a few nodes an interface sit in its discrete profile's
+    overshoot near the interface."""
+    sc = scenes.validate(scene, "<study>")
+    depth = BULK_DEPTH * fe.interface_width / sc.sample_spacing
+    pad = int(math.ceil(depth)) + 1
+    px, py = sc.periodic
+    B = np.pad(c > 0.5, ((pad, pad), (0, 0)), mode="wrap" if py else "edge")
+    B = np.pad(B, ((0, 0), (pad, pad)), mode="wrap" if px else "edge")
+    inside = (slice(pad, -pad), slice(pad, -pad))
+    deep_B = ndimage.distance_transform_edt(B)[inside] >= depth
+    deep_A = ndimage.distance_transform_edt(~B)[inside] >= depth
+    return (float(np.median(c[deep_A])) if deep_A.any() else math.nan,
+            float(np.median(1.0 - c[deep_B])) if deep_B.any() else math.nan)
+
+
+def binodal_gaps(scene: dict, c: np.ndarray) -> tuple[float, float]:
+    """log10 of each bulk phase's distance to its boundary over the binodal's, c_A / c_b and
+    (1 - c_B) / c_b (``bulk_phases``; the regular solution's binodal is symmetric). Far in a phase the
+    log potential gives kT ln c = mu - omega and kT ln(1 - c) = -mu - omega, so a uniform chemical
+    potential mu (Gibbs-Thomson, in small domains) moves the two by equal and opposite amounts and
+    leaves their mean at 0: the mean measures how far the bulk is from local equilibrium, half their
+    difference the Gibbs-Thomson shift mu / (kT ln 10)."""
+    fe = FreeEnergy.from_scene(scenes.validate(scene, "<study>"))
+    low, _ = fe.binodal
+    a, b = bulk_phases(c, scene, fe)
+    return math.log10(a / low), math.log10(b / low)
 
 
 def separation_time(scene: dict) -> float:
@@ -191,6 +227,12 @@ def _hard_section(results, groups, opts, rows) -> Section:
             t_sep = separation_time(r.scene)
             spread = (s["c_max"][-1] - s["c_min"][-1]) if s.get("c_max") else math.nan
             lagging = r.ok and r.scene["time"]["t_end"] > 5 * t_sep and spread < 0.5
+            gaps = (math.nan,) * 2
+            if g in opts["binodal_cases"]:
+                if r.ok and len(r.arrays.get("c", ())):
+                    gaps = binodal_gaps(r.scene, r.arrays["c"][-1])
+                rows.append(row("binodal_gap", max(map(abs, gaps)) if r.ok else math.nan, r))
+                rows.append(row("binodal_mean_gap", abs(0.5 * (gaps[0] + gaps[1])) if r.ok else math.nan, r))
             rows.append(row("survived", float(r.ok) if not r.pending else math.nan, r))
             rows.append(row("silent_failure", float(silent) if r.has_data else (math.nan if r.pending else 0.0), r))
             rows.append(row("lagging_dynamics", float(lagging) if r.has_data else (math.nan if r.pending else 0.0), r))
@@ -199,6 +241,7 @@ def _hard_section(results, groups, opts, rows) -> Section:
             table.append({"case": g, "run": label(r), "status": r.status_text(), "c_min": c_lo, "c_max": c_hi,
                           "spread at end": spread, "t_sep (linear theory)": t_sep,
                           "lagging": "yes" if lagging else "",
+                          "log10 c_A / c_b at end": gaps[0], "log10 (1 - c_B) / c_b at end": gaps[1],
                           "energy rises": s.get("energy_increases"), "mass drift": s.get("mass_drift"),
                           f"max eps vs {opts['reference']}": eps, "steps": s.get("steps"),
                           "rejected": s.get("rejected_steps"), "wall_time_s": r.summary.get("wall_time_s")})
@@ -212,7 +255,12 @@ def _hard_section(results, groups, opts, rows) -> Section:
             "non-finite energy (counted as a silent failure). A run is 'lagging' when it ended ok, more than "
             "five times the linear-theory separation time t_sep = ln(0.5/amplitude) 4 kappa / (M f0''(c0)^2) "
             "had passed, and max c - min c was still below 0.5: the scheme strode over the instability "
-            "instead of following it. Safeguards in the shared schemes: a trial step "
+            "instead of following it. 'log10 c_A / c_b' and 'log10 (1 - c_B) / c_b' compare the two bulk "
+            f"phases at the end (the median over the nodes at least {BULK_DEPTH:g} interface widths from the other "
+            "phase) with the binodal c_b: 0 at equilibrium between flat interfaces. Far in a phase the "
+            "log potential gives kT ln c = mu - omega and kT ln(1 - c) = -mu - omega, so the uniform chemical "
+            "potential of small domains (Gibbs-Thomson) moves the two by equal and opposite amounts: their mean "
+            "measures the distance from local equilibrium, half their difference mu / (kT ln 10). Safeguards in the shared schemes: a trial step "
             "that leaves (0, 1) or raises the energy is rejected and retried at a quarter of the step; below "
             "time.dt_min the run ends as diverged. Nothing clips c inside the log.")
     return Section("Hard cases", text, figures=tuple(figs), tables=(Table("Hard cases", pd.DataFrame(table)),))

@@ -29,7 +29,9 @@ OPTIONS = {
     "safeguards": Key(list, [], "groups that switch a safeguard on and off", None),
     "window_fraction": Key((int, float), 1 / 60, "epsilon against the reference over t in [f t_end, t_end]",
                            in_range(0, 1, hi_open=True)),
-    "binodal_cases": Key(list, [], "hard cases whose bulk phases at t_end are measured against the binodal", None),
+    "binodal_cases": Key(list, [], "hard cases whose bulk phases are measured against the binodal", None),
+    "binodal_from": Key((int, float), 0.2, "the bulk phases' mean is measured at every output from this fraction "
+                        "of t_end on", in_range(0, 1)),
 }
 
 
@@ -227,12 +229,15 @@ def _hard_section(results, groups, opts, rows) -> Section:
             t_sep = separation_time(r.scene)
             spread = (s["c_max"][-1] - s["c_min"][-1]) if s.get("c_max") else math.nan
             lagging = r.ok and r.scene["time"]["t_end"] > 5 * t_sep and spread < 0.5
-            gaps = (math.nan,) * 2
+            gaps, late_mean = (math.nan,) * 2, math.nan
             if g in opts["binodal_cases"]:
                 if r.ok and len(r.arrays.get("c", ())):
                     gaps = binodal_gaps(r.scene, r.arrays["c"][-1])
+                    late = [binodal_gaps(r.scene, c) for t, c in zip(r.arrays["times"], r.arrays["c"])
+                            if t >= opts["binodal_from"] * r.scene["time"]["t_end"]]
+                    late_mean = max(abs(0.5 * (a + b)) for a, b in late)
                 rows.append(row("binodal_gap", max(map(abs, gaps)) if r.ok else math.nan, r))
-                rows.append(row("binodal_mean_gap", abs(0.5 * (gaps[0] + gaps[1])) if r.ok else math.nan, r))
+                rows.append(row("binodal_mean_gap", late_mean if r.ok else math.nan, r))
             rows.append(row("survived", float(r.ok) if not r.pending else math.nan, r))
             rows.append(row("silent_failure", float(silent) if r.has_data else (math.nan if r.pending else 0.0), r))
             rows.append(row("lagging_dynamics", float(lagging) if r.has_data else (math.nan if r.pending else 0.0), r))
@@ -242,6 +247,7 @@ def _hard_section(results, groups, opts, rows) -> Section:
                           "spread at end": spread, "t_sep (linear theory)": t_sep,
                           "lagging": "yes" if lagging else "",
                           "log10 c_A / c_b at end": gaps[0], "log10 (1 - c_B) / c_b at end": gaps[1],
+                          "largest |mean| of the two, late outputs": late_mean,
                           "energy rises": s.get("energy_increases"), "mass drift": s.get("mass_drift"),
                           f"max eps vs {opts['reference']}": eps, "steps": s.get("steps"),
                           "rejected": s.get("rejected_steps"), "wall_time_s": r.summary.get("wall_time_s")})
@@ -260,7 +266,9 @@ def _hard_section(results, groups, opts, rows) -> Section:
             "phase) with the binodal c_b: 0 at equilibrium between flat interfaces. Far in a phase the "
             "log potential gives kT ln c = mu - omega and kT ln(1 - c) = -mu - omega, so the uniform chemical "
             "potential of small domains (Gibbs-Thomson) moves the two by equal and opposite amounts: their mean "
-            "measures the distance from local equilibrium, half their difference mu / (kT ln 10). Safeguards in the shared schemes: a trial step "
+            "measures the distance from local equilibrium, half their difference mu / (kT ln 10). The mean is "
+            f"taken at every output from {opts['binodal_from']:g} t_end on and its largest size reported: the "
+            "bulk's ln c is held by no part of the error control, which is absolute in c. Safeguards in the shared schemes: a trial step "
             "that leaves (0, 1) or raises the energy is rejected and retried at a quarter of the step; below "
             "time.dt_min the run ends as diverged. Nothing clips c inside the log.")
     return Section("Hard cases", text, figures=tuple(figs), tables=(Table("Hard cases", pd.DataFrame(table)),))

@@ -249,10 +249,17 @@ def test_stability_conclusions_quote_the_ratios_verdicts_and_breakages_given():
             stability_run("spectral", "semi-implicit", 1.0, group="deep")]
     rows = [row("lagging_dynamics", 1.0 if r.method == "spectral" else 0.0, r) for r in case]
     results = SimpleNamespace(select=lambda group: [r for r in case if r.labels["group"] == group])
-    got = stability._hard_conclusions(results, ["deep"], rows)
+    got = stability._hard_conclusions(results, ["deep"], rows, {"binodal_cases": []})
     assert got[0].text == ("deep: breaks sph spacing=1.0 (failed: GMRES did not converge); 2 runs ended ok; lagging "
                            "(ended ok, yet not separated five separation times in) in spectral spacing=1.0.")
     assert got[0].figure == "deep: Omega(t)"
+    rows += [row(q, v, r) for r in case if r.ok
+             for q, v in (("binodal_gap", 0.3 if r.method == "fd" else 0.7),
+                          ("binodal_mean_gap", 0.25 if r.method == "fd" else 0.1))]
+    got = stability._hard_conclusions(results, ["deep"], rows, {"binodal_cases": ["deep"]})
+    assert got[0].text.endswith("spectral spacing=1.0; each bulk phase at the end within 0.70 decades of the "
+                                "binodal (spectral spacing=1.0 the farthest); the two phases' mean at the late "
+                                "outputs within 0.25 (fd spacing=1.0 the farthest).")
 
 
 def test_the_index_answers_per_scene_or_says_there_is_no_answer(tmp_path):

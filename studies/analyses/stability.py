@@ -96,7 +96,7 @@ def build(study, results) -> Page:
     groups = list(dict.fromkeys(r.labels["group"] for r in results.runs if r.labels["group"] not in skip))
     if groups:
         sections.append(_hard_section(results, groups, opts, rows))
-        said += _hard_conclusions(results, groups, rows)
+        said += _hard_conclusions(results, groups, rows, opts)
     guards = [g for g in opts["safeguards"] if results.select(group=g)]
     if guards:
         sections.append(_safeguard_section(results, guards))
@@ -104,6 +104,20 @@ def build(study, results) -> Page:
     if not said:
         said.append(Conclusion(f"Stability: {say.NOT_MEASURED} (this study has no runs)."))
     return Page(tuple(sections), quantities(rows), tuple(said))
+
+
+def _binodal_text(rows, key) -> str:
+    """The largest bulk-phase gap at the end and late mean gap of one case, with the run each is from."""
+    name = {k: n for n, k in key.items()}
+    parts = []
+    for q, what in (("binodal_gap", "each bulk phase at the end within {v:.2f} decades of the binodal"),
+                    ("binodal_mean_gap", "the two phases' mean at the late outputs within {v:.2f}")):
+        got = [(r["value"], name.get((r["group"], r["method"], _coords(r)), r["method"])) for r in rows
+               if r["quantity"] == q and r["group"] in {k[0] for k in key.values()} and say.finite(r["value"])]
+        if got:
+            v, who = max(got)
+            parts.append(what.format(v=v) + f" ({who} the farthest)")
+    return "; " + "; ".join(parts) if parts else ""
 
 
 def _limit_conclusions(runs) -> list[Conclusion]:
@@ -140,8 +154,9 @@ def _limit_conclusions(runs) -> list[Conclusion]:
     return out
 
 
-def _hard_conclusions(results, groups, rows) -> list[Conclusion]:
-    """Per hard case: which methods it breaks, and how (detectably, silently, or by lagging)."""
+def _hard_conclusions(results, groups, rows, opts) -> list[Conclusion]:
+    """Per hard case: which methods it breaks, and how (detectably, silently, or by lagging); on the
+    deep quenches, how far the bulk phases are from the binodal."""
     flagged = {q: {(r["group"], r["method"], _coords(r)) for r in rows if r["quantity"] == q and r["value"] == 1}
                for q in ("silent_failure", "lagging_dynamics")}
     out = []
@@ -162,7 +177,11 @@ def _hard_conclusions(results, groups, rows) -> list[Conclusion]:
             text += "; lagging (ended ok, yet not separated five separation times in) in " + say.prose(lagging)
         if pending:
             text += f"; pending: {say.prose(pending)}"
-        out.append(Conclusion(text + ".", f"{g}: Omega(t)", ("survived", "silent_failure", "lagging_dynamics")))
+        spoken = ("survived", "silent_failure", "lagging_dynamics")
+        if g in opts["binodal_cases"]:
+            text += _binodal_text(rows, key)
+            spoken += ("binodal_gap", "binodal_mean_gap")
+        out.append(Conclusion(text + ".", f"{g}: Omega(t)", spoken))
     return out
 
 
@@ -268,7 +287,8 @@ def _hard_section(results, groups, opts, rows) -> Section:
             "potential of small domains (Gibbs-Thomson) moves the two by equal and opposite amounts: their mean "
             "measures the distance from local equilibrium, half their difference mu / (kT ln 10). The mean is "
             f"taken at every output from {opts['binodal_from']:g} t_end on and its largest size reported: the "
-            "bulk's ln c is held by no part of the error control, which is absolute in c. Safeguards in the shared schemes: a trial step "
+            "bulk's ln c is held by no part of the error control, which is absolute in c. Safeguards in the shared "
+            "schemes: a trial step "
             "that leaves (0, 1) or raises the energy is rejected and retried at a quarter of the step; below "
             "time.dt_min the run ends as diverged. Nothing clips c inside the log.")
     return Section("Hard cases", text, figures=tuple(figs), tables=(Table("Hard cases", pd.DataFrame(table)),))

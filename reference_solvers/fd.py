@@ -32,13 +32,11 @@ for any dt, nothing to factorise or cache. On the seed's 100 x 100 periodic grid
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 import pde
 from scipy import sparse
 
-from sphch.discretization import Discretization, Method
+from sphch.discretization import Discretization, Method, squared
 from sphch.grid import five_point_laplacian, resample
 from sphch.scene import Scene
 from sphch.thermo import FreeEnergy, WallLaw
@@ -152,7 +150,7 @@ def discretize(scene: Scene) -> Discretization:
         sample=sample,
         lap_bound=float(lam.max()),
         stats=stats,
-        matrices=functools.cache(lambda: (L, (L @ L).tocsr())),
+        matrices=squared(lambda: L),
     )
 
 

@@ -51,7 +51,6 @@ with more steps (``bench/bench_fem.py`` measures both).
 
 from __future__ import annotations
 
-import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -64,7 +63,7 @@ from skfem import (Basis, BilinearForm, ElementQuad1, ElementTriP1, FacetBasis, 
                    MeshQuad1DG, MeshTri1, MeshTri1DG)
 from skfem.helpers import dot, grad
 
-from sphch.discretization import Discretization, Method, with_mass
+from sphch.discretization import Discretization, Method, squared, with_mass
 from sphch.grid import sample_axes
 from sphch.scene import Scene
 from sphch.transforms import CellTransform
@@ -316,11 +315,10 @@ def _lattice_resolvent(a: Assembly, consistent: bool, stats: dict):
     return solve, lambda v: -inv_mass(K @ v), precondition
 
 
-def _lumped_matrices(a: Assembly):
-    """Lmu = -W^-1 K and Lmu^2 with the lumped mass: the operators themselves for the lumped mass,
-    their sparse approximation for the consistent one (whose inverse mass is dense)."""
-    L = (-sp.diags_array(1.0 / a.weights) @ a.stiffness).tocsr()
-    return L, (L @ L).tocsr()
+def _lumped_laplacian(a: Assembly) -> sp.csr_array:
+    """L = -W^-1 K with the lumped mass: the operator itself for the lumped mass, its sparse
+    approximation for the consistent one (whose inverse mass is dense)."""
+    return (-sp.diags_array(1.0 / a.weights) @ a.stiffness).tocsr()
 
 
 def discretize(scene: Scene) -> Discretization:
@@ -344,7 +342,7 @@ def discretize(scene: Scene) -> Discretization:
         lap_bound=_lap_bound(layout, consistent),
         stats=stats,
         precondition=precondition,
-        matrices=functools.cache(lambda: _lumped_matrices(a)),
+        matrices=squared(lambda: _lumped_laplacian(a)),
     )
 
 

@@ -12,12 +12,10 @@ such basis, so ``wall`` sides are refused.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
-from sphch.discretization import Discretization, Method
-from sphch.grid import centres, five_point_matrices, node_axes, sample_axes
+from sphch.discretization import Discretization, Method, squared
+from sphch.grid import centres, five_point_laplacian, node_axes, sample_axes
 from sphch.scene import Scene
 from sphch.transforms import CellTransform, wavenumbers
 
@@ -105,7 +103,7 @@ def discretize(scene: Scene) -> Discretization:
         lap_bound=float(k2.max()),
         # the Laplacian is dense; its sparse stand-in agrees at long waves and is within (pi/2)^2 at the
         # shortest, which GMRES corrects
-        matrices=functools.cache(lambda: five_point_matrices(scene)),
+        matrices=squared(lambda: five_point_laplacian(scene)),
     )
 
 

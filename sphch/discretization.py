@@ -40,6 +40,7 @@ quenches; docs/schemes.md).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -56,6 +57,16 @@ def with_mass(x: Vector, weights: Vector, mass: float) -> Vector:
     round-off over any number of steps while changing nothing else.
     """
     return x + (mass - float(weights @ x)) / float(weights.sum())
+
+
+def squared(laplacian: Callable[[], object]) -> Callable[[], tuple]:
+    """``matrices`` for a method with one sparse Laplacian L = Lmu = Lc: (L, L L), built on the first
+    call from ``laplacian()`` and kept (most runs never ask)."""
+    @functools.cache
+    def matrices():
+        L = laplacian()
+        return L, (L @ L).tocsr()
+    return matrices
 
 
 @dataclass(frozen=True)

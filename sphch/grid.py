@@ -80,8 +80,3 @@ def five_point_laplacian(scene: Scene) -> sparse.csr_matrix:
     return (sparse.kron(sparse.identity(ny), _second_difference(nx, h, px))
             + sparse.kron(_second_difference(ny, h, py), sparse.identity(nx))).tocsr()
 
-
-def five_point_matrices(scene: Scene) -> tuple[sparse.csr_matrix, sparse.csr_matrix]:
-    """L and L L for the 5-point L: the ``matrices`` of a ``Discretization`` on the scene's cell centres."""
-    L = five_point_laplacian(scene)
-    return L, (L @ L).tocsr()

@@ -78,7 +78,7 @@ class ConvexEuler:
         self.history: list[tuple[float, np.ndarray]] = []
         self._rate0 = None
         self._contraction = 1.0  # of the last Newton solve: lets the next one stop after one update
-        self._lu = newton.Factorisation()
+        self._lu = newton.Factorisation() if model.disc.matrices is not None else None
 
     # -- shared pieces ------------------------------------------------------
     def _solve(self, alpha, base, explicit, h, kappa_h, guess, theta, star):

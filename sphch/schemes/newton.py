@@ -155,10 +155,10 @@ def _gmres(jac, rhs, prec, rtol, counts, iterations: int = KRYLOV_RESTART * KRYL
 
 class Factorisation:
     """The last sparse LU of Newton's Jacobian in a run, J = a I - h M (Lmu D - kh Lmu Lc), from the
-    method's ``matrices``: J itself where they are the method's operators, a sparse approximation
-    where they are not. Kept between solves: a Jacobian of an earlier step (another D, another
-    step) still preconditions the next ones within ``STALE_ITERATIONS`` GMRES iterations, until it
-    does not and is made anew."""
+    method's ``matrices`` (so only for a method that offers them): J itself where they are the
+    method's operators, a sparse approximation where they are not. Kept between solves: a Jacobian
+    of an earlier step (another D, another step) still preconditions the next ones within
+    ``STALE_ITERATIONS`` GMRES iterations, until it does not and is made anew."""
 
     def __init__(self):
         self.solve = None
@@ -177,8 +177,8 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
 
     GMRES to ``rtol`` preconditioned by the resolvent at one S with the diagonal scaling of
     ``_preconditioner``. Where that does not reach ``rtol`` (the variable D of a deep quench,
-    whose bulk phases lie decades closer to 0 and 1 than the resolvent at one S sees) and the
-    method offers ``matrices``, GMRES is preconditioned by a sparse LU of J instead (``lu``), and
+    whose bulk phases lie decades closer to 0 and 1 than the resolvent at one S sees) and there is
+    a ``lu`` (the method offers ``matrices``), GMRES is preconditioned by a sparse LU of J instead, and
     from then on the run's solves go to the factorisation: its last one while that converges
     within ``STALE_ITERATIONS``, a new one at this J otherwise (one iteration where the matrices
     are the method's own). The resolvent comes first because a factorisation costs ten and more
@@ -188,7 +188,7 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     def jac(v):
         return a * v - h * M * disc.lap_mu(D * v - kh * disc.lap_c(v))
 
-    if lu is not None and disc.matrices is not None and lu.solve is not None:
+    if lu is not None and lu.solve is not None:
         x, converged = _gmres(jac, rhs, lu.solve, rtol, counts, STALE_ITERATIONS)
     else:
         S, lam = _preconditioner(D, ladder_up(CAP_FACTOR * model.fe.kappa * disc.lap_bound))
@@ -199,7 +199,7 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
             return y if lam is None else y / lam
 
         x, converged = _gmres(jac, rhs, prec, rtol, counts)
-    if converged or lu is None or disc.matrices is None:
+    if converged or lu is None:
         return x
     x, _ = _gmres(jac, rhs, lu.refresh(disc, a, h * M, kh, D, counts), rtol, counts)
     return x

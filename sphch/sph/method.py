@@ -21,14 +21,12 @@ inside the interface width. Smoothing with the simulation kernel instead (suppor
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 from scipy.sparse import linalg as spla
 
 from . import boundaries, kernels
-from ..discretization import Discretization, Method
-from ..grid import five_point_matrices, sample_axes
+from ..discretization import Discretization, Method, squared
+from ..grid import five_point_laplacian, sample_axes
 from .operators import Assembly, assemble, shepard_matrix
 from .resolvent import KrylovResolvent, LUResolvent, lattice_symbol
 from ..transforms import wavenumbers
@@ -136,7 +134,7 @@ def discretize(scene) -> Discretization:
         precondition=getattr(solve, "approximation", None),
         # the particles are the lattice's cells in its order (displaced, under disorder): its 5-point
         # stencil stands in for L, whose ~30 neighbours a row cost ten times as much to factorise
-        matrices=functools.cache(lambda: five_point_matrices(scene)),
+        matrices=squared(lambda: five_point_laplacian(scene)),
     )
 
 

@@ -38,12 +38,11 @@ OPTIONS = {
 BULK_DEPTH = 2.0  # interface widths: a node this far from the other phase counts as bulk
 
 
-def bulk_phases(c: np.ndarray, scene: dict, fe: FreeEnergy) -> tuple[float, float]:
+def bulk_phases(c: np.ndarray, sc: scenes.Scene, fe: FreeEnergy) -> tuple[float, float]:
     """The median of c over the nodes of the c < 1/2 phase and of 1 - c over those of the other, each
     at least ``BULK_DEPTH`` interface widths from the other phase (NaN where there are none): the bulk,
     not the extremes, which on grids of a few nodes an interface sit in its discrete profile's
     overshoot near the interface."""
-    sc = scenes.validate(scene, "<study>")
     depth = BULK_DEPTH * fe.interface_width / sc.sample_spacing
     pad = int(math.ceil(depth)) + 1
     px, py = sc.periodic
@@ -56,17 +55,17 @@ def bulk_phases(c: np.ndarray, scene: dict, fe: FreeEnergy) -> tuple[float, floa
             float(np.median(1.0 - c[deep_B])) if deep_B.any() else math.nan)
 
 
-def binodal_gaps(scene: dict, c: np.ndarray) -> tuple[float, float]:
-    """log10 of each bulk phase's distance to its boundary over the binodal's, c_A / c_b and
+def binodal_gaps(scene: dict, fields) -> list[tuple[float, float]]:
+    """For each field, log10 of each bulk phase's distance to its boundary over the binodal's, c_A / c_b and
     (1 - c_B) / c_b (``bulk_phases``; the regular solution's binodal is symmetric). Far in a phase the
     log potential gives kT ln c = mu - omega and kT ln(1 - c) = -mu - omega, so a uniform chemical
     potential mu (Gibbs-Thomson, in small domains) moves the two by equal and opposite amounts and
     leaves their mean at 0: the mean measures how far the bulk is from local equilibrium, half their
     difference the Gibbs-Thomson shift mu / (kT ln 10)."""
-    fe = FreeEnergy.from_scene(scenes.validate(scene, "<study>"))
+    sc = scenes.validate(scene, "<study>")
+    fe = FreeEnergy.from_scene(sc)
     low, _ = fe.binodal
-    a, b = bulk_phases(c, scene, fe)
-    return math.log10(a / low), math.log10(b / low)
+    return [tuple(math.log10(x / low) for x in bulk_phases(c, sc, fe)) for c in fields]
 
 
 def separation_time(scene: dict) -> float:
@@ -251,10 +250,10 @@ def _hard_section(results, groups, opts, rows) -> Section:
             gaps, late_mean = (math.nan,) * 2, math.nan
             if g in opts["binodal_cases"]:
                 if r.ok and len(r.arrays.get("c", ())):
-                    gaps = binodal_gaps(r.scene, r.arrays["c"][-1])
-                    late = [binodal_gaps(r.scene, c) for t, c in zip(r.arrays["times"], r.arrays["c"])
-                            if t >= opts["binodal_from"] * r.scene["time"]["t_end"]]
-                    late_mean = max(abs(0.5 * (a + b)) for a, b in late)
+                    # the last output is t_end, so the last of the late ones is the end
+                    late = binodal_gaps(r.scene, [c for t, c in zip(r.arrays["times"], r.arrays["c"])
+                                                  if t >= opts["binodal_from"] * r.scene["time"]["t_end"]])
+                    gaps, late_mean = late[-1], max(abs(0.5 * (a + b)) for a, b in late)
                 rows.append(row("binodal_gap", max(map(abs, gaps)) if r.ok else math.nan, r))
                 rows.append(row("binodal_mean_gap", late_mean if r.ok else math.nan, r))
             rows.append(row("survived", float(r.ok) if not r.pending else math.nan, r))

@@ -4,6 +4,7 @@ construction, and the stabilised schemes' lag made visible (docs/schemes.md)."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ from sphch import initial, run, scene as scenes, schemes
 from sphch.methods import get
 from sphch.schemes import newton
 from sphch.schemes.convex import ConvexBDF2, ConvexEuler, ImplicitBDF2
+from sphch.schemes.model import implicit_inverse
 from sphch.schemes.stabilised import BDF2Stepper, EulerStepper
 from sphch.thermo import FreeEnergy
 
@@ -131,28 +133,72 @@ def test_newton_follows_a_deep_quench_through_the_forming_of_its_phases_and_the_
     assert abs(summary["mass_drift"]) < 1e-12
 
 
+@dataclass(frozen=True)
+class RecordedSystem:
+    """A Newton update's linear system J x = rhs recorded from a run (tests/data), with its dense solve."""
+    model: schemes.Model
+    a: float
+    h: float
+    kh: float
+    rtol: float
+    D: np.ndarray
+    rhs: np.ndarray
+    J: np.ndarray
+    exact: np.ndarray
+
+
+def _recorded_system(name: str, **over) -> RecordedSystem:
+    d = np.load(Path(__file__).parent / "data" / f"{name}.npz")
+    sc = _paper(**over)
+    disc = get("fd").discretize(sc)
+    fe = FreeEnergy.from_scene(sc)
+    (a, h, kh, rtol), D, rhs = (float(d[k]) for k in ("a", "h", "kh", "rtol")), d["D"], d["rhs"]
+    J = np.column_stack([a * e - h * fe.M * disc.lap_mu(D * e - kh * disc.lap_c(e)) for e in np.eye(disc.n)])
+    return RecordedSystem(schemes.Model(disc, fe, None), a, h, kh, rtol, D, rhs, J, np.linalg.solve(J, rhs))
+
+
 def test_the_jacobians_factorisation_solves_a_newton_update_the_resolvent_cannot():
     """A linear system of the kT = 0.05 run above (24^2, fd, t ~ 40: D from -1.8 to 1.1e10, the first
     the resolvent fell short on; recorded in tests/data). Preconditioned by the resolvent at one S,
     GMRES stops at a residual near its tolerance 1e-4 with the update 10 % wrong (the bulk's rows hide
     its error); with the sparse LU of J the update is the dense solve's to round-off."""
-    d = np.load(Path(__file__).parent / "data" / "deep_quench_newton_system.npz")
-    sc = _paper(**{"free_energy.kT": 0.05})
-    disc = get("fd").discretize(sc)
-    fe = FreeEnergy.from_scene(sc)
-    model = schemes.Model(disc, fe, None)
-    (a, h, kh, rtol), D, rhs = (float(d[k]) for k in ("a", "h", "kh", "rtol")), d["D"], d["rhs"]
-    J = np.column_stack([a * e - h * fe.M * disc.lap_mu(D * e - kh * disc.lap_c(e)) for e in np.eye(disc.n)])
-    exact = np.linalg.solve(J, rhs)
+    s = _recorded_system("deep_quench_newton_system", **{"free_energy.kT": 0.05})
 
     def error(lu):
         traj = schemes.Trajectory()
-        x = newton.jacobian_solve(model, a, h, kh, D, rhs, traj, rtol, lu)
-        return np.abs(x - exact).max() / np.abs(exact).max(), traj.factorisations
+        x = newton.jacobian_solve(s.model, s.a, s.h, s.kh, s.D, s.rhs, traj, s.rtol, lu)
+        return np.abs(x - s.exact).max() / np.abs(s.exact).max(), traj.factorisations
 
     assert error(None) == (pytest.approx(0.1, rel=0.5), 0)
     err, factorisations = error(newton.Factorisation())
     assert factorisations == 1 and err < 1e-10
+
+
+def test_the_preconditioners_s_between_the_interfaces_and_the_bulk_saves_gmres_iterations():
+    """A linear system of the paper's scene (32^2, fd, t ~ 2000, h = 22.6: D from -1.14 in the interfaces to
+    20.9 in the bulk; recorded in tests/data). The resolvent at S = sqrt(|min D| max D) with the Lambda
+    scaling reaches GMRES's tolerance in at most 0.6 of the iterations it takes at S = max D (measured
+    13 against 29), and the update is the dense solve's to within the tolerance (measured 1.5e-4 of its
+    largest entry)."""
+    s = _recorded_system("paper_newton_system", **{"domain.size": [32, 32]})
+    D = s.D
+    traj = schemes.Trajectory()
+    x = newton.jacobian_solve(s.model, s.a, s.h, s.kh, D, s.rhs, traj, s.rtol)
+    assert np.abs(x - s.exact).max() / np.abs(s.exact).max() < 3 * s.rtol
+
+    def iterations(S):
+        counts = schemes.Trajectory()
+        lam = np.maximum(D, S) / S
+
+        def prec(r):
+            return implicit_inverse(s.model.disc, r, s.h, s.model.fe.M, S, s.kh, s.a, approximate=True) / lam
+
+        newton._gmres(lambda v: s.J @ v, s.rhs, prec, s.rtol, counts)
+        return counts.krylov
+
+    S, _ = newton._preconditioner(D, np.inf)
+    assert S == pytest.approx(math.sqrt(-D.min() * D.max()), rel=0.2)
+    assert traj.krylov == iterations(S) <= 0.6 * iterations(float(np.max(D)))
 
 
 def test_stabilised_bdf2_reports_its_lag_on_a_deep_quench():

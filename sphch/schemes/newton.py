@@ -5,14 +5,15 @@ A step asks for c with
     R(c) = alpha c - base - h M Lmu [mu_I(c) + E] = 0,   mu_I(c) = f_c'(c) - kappa_h Lc c,
 
 (E the explicit part of mu, kappa_h = kappa plus the Douglas-Dupont term), whose
-Jacobian is J v = alpha v - h M Lmu (D v - kappa_h Lc v) with D = f_c''(c) >= 0. J is
-the resolvent's operator with a *variable* S = D; the method's resolvent at the
-constant S = max D (rounded up on the ladder 2^(k/4)),
+Jacobian is J v = alpha v - h M Lmu (D v - kappa_h Lc v) with D = f_c''(c) + theta f_e''
+(negative in the interfaces where the step is implicit inside the spinodal). J is the
+resolvent's operator with a *variable* S = D; the method's resolvent at one constant S
+(rounded up on the ladder 2^(k/4)) between the interfaces' D and the bulk phases', with the
+update scaled where D exceeds S (``_preconditioner``),
 
-    P^-1 r = solve(h M S / alpha, h M kappa_h / alpha, r / alpha),
+    P^-1 r = Lambda^-1 solve(h M S / alpha, h M kappa_h / alpha, r / alpha),
 
-is exact where D is largest (the bulk phases, the stiffest part) and preconditions
-GMRES (scipy) for the rest (docs/schemes.md says how it was chosen and where it is weak).
+preconditions GMRES (scipy) (docs/schemes.md says how it was chosen and where it is weak).
 
 For the log potential each node's update delta is applied in its distance d to the boundary
 it moves towards (``_update``): d + delta while that keeps half of d, Newton's step in ln d
@@ -31,6 +32,7 @@ contraction of the updates, is below ``fraction`` of the step's change max|c - o
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +56,7 @@ MAX_NEWTON = 12
 # GMRES iterations a stale factorisation of the Jacobian may take before it is made anew
 STALE_ITERATIONS = 20
 CAP_FACTOR = 1.0  # S is capped at CAP_FACTOR kappa lap_bound
+SPREAD_MAX = 100.0  # |min D| is taken no smaller than max D / SPREAD_MAX in the choice of S
 
 
 class NewtonFailure(RuntimeError):
@@ -83,17 +86,24 @@ class System:
 def _preconditioner(D, s_cap):
     """The resolvent's S and the diagonal scaling Lambda of the Newton preconditioner.
 
-    The Jacobian's D = f_c'' spans decades on a deep quench (kT / c in the bulk phases). A
-    resolvent at one S is exact only where D = S. Scaling the update by Lambda = max(D, S)/S
-    turns D into min(D, S) where D > S (the bulk, where D dominates the operator), so one
-    resolvent at a capped S serves both the bulk and the interfaces. The cap is
-    ``CAP_FACTOR`` kappa lap_bound: above it the gradient term no longer competes with D at any
-    resolved wavenumber. Below the cap (shallow quenches) it is the resolvent at S = max D.
+    D = f_c'' runs from its least value in the interfaces (negative inside the spinodal) to the
+    bulk phases' (kT / c there: decades above it on a deep quench). A resolvent at one S is
+    exact only where D = S. Scaling the update by Lambda = max(D, S)/S turns D into min(D, S)
+    where D > S (the bulk, where D dominates the operator), so one resolvent serves the bulk and
+    the interfaces: its relative error is about (S - D)/S in the interfaces and the Lambda scaling
+    of the other terms in the bulk. S is the geometric mean of the two ends, sqrt(|min D| max D),
+    which balances the two; |min D| is taken no smaller than max D / ``SPREAD_MAX`` (a field whose D
+    just touches 0 somewhere). S is capped at ``CAP_FACTOR`` kappa lap_bound: above it the gradient
+    term no longer competes with D at any resolved wavenumber. Where max D <= 0 (the whole field
+    inside the spinodal, early in a quench) S = 0.
     """
-    S = ladder_up(float(np.max(D)))
-    if S <= s_cap:
-        return S, None
-    return s_cap, np.maximum(D, s_cap) / s_cap
+    d_max = float(np.max(D))
+    if d_max <= 0:
+        return 0.0, None
+    d_min = max(abs(float(np.min(D))), d_max / SPREAD_MAX)
+    S = min(ladder_up(math.sqrt(d_min * d_max)), s_cap)
+    lam = np.maximum(D, S) / S
+    return S, (None if float(np.max(lam)) == 1.0 else lam)
 
 
 # ln of the smallest factor by which one iteration may shrink a node's distance to 0 or 1 (a trust
@@ -135,7 +145,13 @@ def _update(c, delta, W, singular: bool) -> tuple[np.ndarray, float]:
 
 def _gmres(jac, rhs, prec, rtol, counts, iterations: int = KRYLOV_RESTART * KRYLOV_CYCLES
            ) -> tuple[np.ndarray, bool]:
-    """GMRES (scipy) on J x = rhs with the preconditioner ``prec``: x, and whether it reached ``rtol``."""
+    """GMRES (scipy) on J x = rhs with the preconditioner ``prec``: x, and whether it reached ``rtol``.
+
+    Left-preconditioned (scipy's ``M``), so the iteration stops on the preconditioned residual
+    P^-1 r, which approximates the update's error, as well as on r. Right preconditioning, which
+    stops on r alone, took 20-33 % fewer iterations on systems recorded from the paper's scene and
+    the kT = 0.1 quench, but r hides the error of the bulk's rows: run whole, kT = 0.1 (spectral,
+    40^2) took 3.5 times the steps and kT = 0.05 (fd, 24^2) three times."""
     n = rhs.size
     iters = [0]
 

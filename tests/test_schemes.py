@@ -157,6 +157,24 @@ def _recorded_system(name: str, **over) -> RecordedSystem:
     return RecordedSystem(schemes.Model(disc, fe, None), a, h, kh, rtol, D, rhs, J, np.linalg.solve(J, rhs))
 
 
+def test_newton_holds_the_bulk_phases_of_a_deep_quench_at_the_binodal_between_outputs():
+    """kT = 0.07 with fem (24^2, to t = 150): the resolvent's GMRES reaches its tolerance at every update
+    and, with Newton's updates measured in c alone, the run never factorised and a bulk phase's ln c
+    swung by half a decade and more from output to output (the mean of the two phases' log10 distance
+    to the binodal, which Gibbs-Thomson leaves at 0, reached -0.46). Measured in mu's units in the bulk,
+    Newton turns to the Jacobian's factorisation and that mean stays within 0.14 of 0 at every output
+    from t = 105 on (the first with bulk in both phases)."""
+    from studies.analyses.stability import binodal_gaps
+
+    sc = _paper(**{"free_energy.kT": 0.07, "time.t_end": 150.0, "time.outputs": [60, 75, 90, 105, 120, 135, 150]})
+    summary, fields = run.simulate(sc, "fem")
+    assert summary["status"] == "ok", summary["reason"]
+    assert summary["jacobian_factorisations"] > 0
+    # a phase has nodes 2 interface widths from the other only from t of about 100 on (NaN before)
+    means = [m for m in (0.5 * (a + b) for a, b in binodal_gaps(sc.data, fields["c"])) if not math.isnan(m)]
+    assert len(means) >= 3 and max(abs(m) for m in means) < 0.25, means
+
+
 def test_the_jacobians_factorisation_solves_a_newton_update_the_resolvent_cannot():
     """A linear system of the kT = 0.05 run above (24^2, fd, t ~ 40: D from -1.8 to 1.1e10, the first
     the resolvent fell short on; recorded in tests/data). Preconditioned by the resolvent at one S,

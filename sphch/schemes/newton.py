@@ -28,6 +28,9 @@ initial guess.
 The iteration stops when the error left, estimated from the largest update and the
 contraction of the updates, is below ``fraction`` of the step's change max|c - origin|
 (origin = c^n), or of ``floor`` when the change is smaller (the error estimate's own floor).
+An update is measured node by node in what it moves the chemical potential by, D delta / S_cap
+where D exceeds the preconditioner's cap S_cap (the bulk phases of a deep quench), delta
+elsewhere: a bulk phase a decade too close to 0 is a tiny error in c and a large one in mu.
 """
 
 from __future__ import annotations
@@ -56,6 +59,9 @@ MAX_NEWTON = 12
 # GMRES iterations a stale factorisation of the Jacobian may take before it is made anew
 STALE_ITERATIONS = 20
 CAP_FACTOR = 1.0  # S is capped at CAP_FACTOR kappa lap_bound
+# Newton's contraction measured in mu above which, while the one in c is below it, the iteration turns to
+# the Jacobian's factorisation
+LU_CONTRACTION = 0.5
 SPREAD_MAX = 100.0  # |min D| is taken no smaller than max D / SPREAD_MAX in the choice of S
 
 
@@ -81,6 +87,12 @@ class System:
         if self.theta:
             mu = mu + self.theta * self.split.explicit_jacobian(c - self.star)
         return self.alpha * c - self.base - self.h * M * disc.lap_mu(mu)
+
+
+def s_cap(model) -> float:
+    """``CAP_FACTOR`` kappa lap_bound on the ladder: the largest S the preconditioner takes, and the scale of
+    D below which an update is measured in c alone (``solve``)."""
+    return ladder_up(CAP_FACTOR * model.fe.kappa * model.disc.lap_bound)
 
 
 def _preconditioner(D, s_cap):
@@ -147,11 +159,9 @@ def _gmres(jac, rhs, prec, rtol, counts, iterations: int = KRYLOV_RESTART * KRYL
            ) -> tuple[np.ndarray, bool]:
     """GMRES (scipy) on J x = rhs with the preconditioner ``prec``: x, and whether it reached ``rtol``.
 
-    Left-preconditioned (scipy's ``M``), so the iteration stops on the preconditioned residual
-    P^-1 r, which approximates the update's error, as well as on r. Right preconditioning, which
-    stops on r alone, took 20-33 % fewer iterations on systems recorded from the paper's scene and
-    the kT = 0.1 quench, but r hides the error of the bulk's rows: run whole, kT = 0.1 (spectral,
-    40^2) took 3.5 times the steps and kT = 0.05 (fd, 24^2) three times."""
+    Left-preconditioned (scipy's ``M``), so the iteration stops on the preconditioned residual P^-1 r,
+    which approximates the update's error, as well as on r; stopping on r alone (right preconditioning)
+    leaves the bulk's rows unsolved on deep quenches (docs/schemes.md)."""
     n = rhs.size
     iters = [0]
 
@@ -188,7 +198,7 @@ class Factorisation:
 
 
 def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: float,
-                   lu: Factorisation | None = None):
+                   lu: Factorisation | None = None, factorise: bool = False):
     """x with J x = rhs, J v = a v - h M Lmu (D v - kh Lc v): Newton's update.
 
     GMRES to ``rtol`` preconditioned by the resolvent at one S with the diagonal scaling of
@@ -197,8 +207,10 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     a ``lu`` (the method offers ``matrices``), GMRES is preconditioned by a sparse LU of J instead, and
     from then on the run's solves go to the factorisation: its last one while that converges
     within ``STALE_ITERATIONS``, a new one at this J otherwise (one iteration where the matrices
-    are the method's own). The resolvent comes first because a factorisation costs ten and more
-    of its GMRES solves where those converge (docs/schemes.md has the numbers)."""
+    are the method's own). ``factorise`` goes to the factorisation without trying the resolvent
+    (``solve`` asks for it where the resolvent's GMRES converges but leaves the bulk's rows
+    unsolved). The resolvent comes first because a factorisation costs ten and more of its GMRES
+    solves where those converge (docs/schemes.md has the numbers)."""
     disc, M = model.disc, model.fe.M
 
     def jac(v):
@@ -206,8 +218,10 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
 
     if lu is not None and lu.solve is not None:
         x, converged = _gmres(jac, rhs, lu.solve, rtol, counts, STALE_ITERATIONS)
+    elif factorise and lu is not None:
+        x, converged = rhs, False
     else:
-        S, lam = _preconditioner(D, ladder_up(CAP_FACTOR * model.fe.kappa * disc.lap_bound))
+        S, lam = _preconditioner(D, s_cap(model))
 
         def prec(r):
             counts.solves += 1
@@ -237,24 +251,37 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
     iterations, where the same systems solved to 1e-8 converge in two. In a bulk phase the
     residual moves with ln c only by about h M kT |Lmu_ii|, so a small linear error there moves
     ln c, and with it the chemical potential kT ln c the interface next to it sees, by a lot.
+
+    Updates are measured in mu's units in the bulk (the module's docstring), and where the
+    iteration contracts in c but not in those units (contraction above ``LU_CONTRACTION`` in mu,
+    below it in c), the resolvent's GMRES is leaving the bulk's rows unsolved: the left
+    preconditioner's Lambda scaling shrinks them in the norm GMRES stops on. The iteration then
+    goes on with the Jacobian's factorisation. Without this, runs that never fell short of
+    GMRES's tolerance never factorised, and their bulk's ln c wandered by up to two decades
+    between outputs at kT = 0.07 (docs/schemes.md).
     """
     split = system.split
     W = split.model.disc.weights
     a, h, kh = system.alpha, system.h, system.kappa_h
     c = guess.copy()
     R = system.residual(c)
+    cap = s_cap(split.model)
     rho, previous, rtol = contraction, None, KRYLOV_RTOL
+    factorise = False
     for it in range(1, MAX_NEWTON + 1):
-        delta = jacobian_solve(split.model, a, h, kh, split.curvature(c, system.theta), -R, counts, rtol,
-                               system.lu)
+        D = split.curvature(c, system.theta)
+        delta = jacobian_solve(split.model, a, h, kh, D, -R, counts, rtol, system.lu, factorise)
         counts.newton += 1
         delta = with_mass(delta, W, 0.0)
         updated, bent = _update(c, delta, W, split.model.fe.singular)
-        size = float(np.max(np.abs(updated - c)))
+        step = np.abs(updated - c)
+        size, size_c = float(np.max(step * (np.maximum(D, cap) / cap))), float(np.max(step))
         c = updated
         if previous is not None:
-            rho = size / previous
-        previous = size
+            rho, rho_c = size / previous, size_c / previous_c
+            # converging in c but not in mu: the bulk's rows are what the resolvent leaves unsolved
+            factorise = factorise or (rho > LU_CONTRACTION >= rho_c and system.lu is not None)
+        previous, previous_c = size, size_c
         # no iterate is closer to the solution than a few units in the last place of c
         stop = max(fraction * max(float(np.max(np.abs(c - origin))), floor), ROUNDOFF * float(np.max(np.abs(c))))
         # an update the log map bent by more than the error allowed was not Newton's in c: the

@@ -62,6 +62,10 @@ CAP_FACTOR = 1.0  # S is capped at CAP_FACTOR kappa lap_bound
 # Newton's contraction measured in mu above which, while the one in c is below it, the iteration turns to
 # the Jacobian's factorisation
 LU_CONTRACTION = 0.5
+# ... and the largest update in mu at least this many times the largest in c (so it sits where D is that
+# many times the cap: a bulk phase). SPH's cap is 7.2 on the paper's scene, whose bulk D is 21: without this,
+# its ordinary slow Newton solves turned to the factorisation and the run took three times as long
+LU_BULK = 4.0
 SPREAD_MAX = 100.0  # |min D| is taken no smaller than max D / SPREAD_MAX in the choice of S
 
 
@@ -254,7 +258,8 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
 
     Updates are measured in mu's units in the bulk (the module's docstring), and where the
     iteration contracts in c but not in those units (contraction above ``LU_CONTRACTION`` in mu,
-    below it in c), the resolvent's GMRES is leaving the bulk's rows unsolved: the left
+    below it in c, the largest update in mu ``LU_BULK`` times the largest in c), the resolvent's GMRES
+    is leaving the bulk's rows unsolved: the left
     preconditioner's Lambda scaling shrinks them in the norm GMRES stops on. The iteration then
     goes on with the Jacobian's factorisation. Without this, runs that never fell short of
     GMRES's tolerance never factorised, and their bulk's ln c wandered by up to two decades
@@ -279,8 +284,10 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
         c = updated
         if previous is not None:
             rho, rho_c = size / previous, size_c / previous_c
-            # converging in c but not in mu: the bulk's rows are what the resolvent leaves unsolved
-            factorise = factorise or (rho > LU_CONTRACTION >= rho_c and system.lu is not None)
+            # converging in c but not in mu, the largest update in mu in a bulk phase: the bulk's rows are
+            # what the resolvent leaves unsolved
+            factorise = factorise or (rho > LU_CONTRACTION >= rho_c and size > LU_BULK * size_c
+                                      and system.lu is not None)
         previous, previous_c = size, size_c
         # no iterate is closer to the solution than a few units in the last place of c
         stop = max(fraction * max(float(np.max(np.abs(c - origin))), floor), ROUNDOFF * float(np.max(np.abs(c))))

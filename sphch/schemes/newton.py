@@ -223,7 +223,7 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     if lu is not None and lu.solve is not None:
         x, converged = _gmres(jac, rhs, lu.solve, rtol, counts, STALE_ITERATIONS)
     elif factorise and lu is not None:
-        x, converged = rhs, False
+        converged = False
     else:
         S, lam = _preconditioner(D, s_cap(model))
 

@@ -40,7 +40,7 @@ from sphch.discretization import Discretization, Method, squared
 from sphch.grid import five_point_laplacian, resample
 from sphch.scene import Scene
 from sphch.thermo import FreeEnergy, WallLaw
-from sphch.transforms import CellTransform, wavenumbers
+from sphch.transforms import CellTransform, InverseSymbol, wavenumbers
 
 AXIS_SIDES = (("left", "right"), ("bottom", "top"))  # x-, x+ and y-, y+ in py-pde's naming
 
@@ -116,13 +116,14 @@ def discretize(scene: Scene) -> Discretization:
     L = laplacian(scene)
     lam = symbol(scene)
     tr = CellTransform((ny, nx), scene.periodic)
+    inverse = InverseSymbol(lam)
     stats = {"resolvent": "fft/dct diagonalisation", "laplacian_nnz": int(L.nnz)}
 
     def lap(v):
         return L @ v
 
     def solve(a, b, r):
-        return tr.apply(r, 1.0 / (1.0 + a * lam + b * lam * lam))
+        return tr.apply(r, inverse(a, b))
 
     def gradient_energy(c):
         """1/2 sum over cell faces of (c_i - c_j)^2 (= h^2 |grad c|^2 / 2 per face): -1/2 c.W L c."""

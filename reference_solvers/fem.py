@@ -66,7 +66,7 @@ from skfem.helpers import dot, grad
 from sphch.discretization import Discretization, Method, squared, with_mass
 from sphch.grid import sample_axes
 from sphch.scene import Scene
-from sphch.transforms import CellTransform
+from sphch.transforms import CellTransform, InverseSymbol
 
 # element -> (mesh, periodic mesh, element, sup over the periodic lattice of the symbol
 # of Mm^-1 K times h^2, for (lumped, consistent)). P1 lumped is the 5-point Laplacian
@@ -276,10 +276,11 @@ def _lattice_resolvent(a: Assembly, consistent: bool, stats: dict):
     stats["resolvent"] = "fft" if exact else "fft-preconditioned cg"
     if exact:
         lam = kappa / mu
+        inverse = InverseSymbol(lam)
 
         def solve(alpha, beta, r):
             stats["solves"] += 1
-            return apply(r, 1.0 / (1.0 + alpha * lam + beta * lam * lam))
+            return apply(r, inverse(alpha, beta))
 
         return solve, lambda v: apply(v, -lam), None
 

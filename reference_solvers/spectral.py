@@ -17,7 +17,7 @@ import numpy as np
 from sphch.discretization import Discretization, Method, squared
 from sphch.grid import centres, five_point_laplacian, node_axes, sample_axes
 from sphch.scene import Scene
-from sphch.transforms import CellTransform, wavenumbers
+from sphch.transforms import CellTransform, InverseSymbol, wavenumbers
 
 
 def symbol(scene: Scene) -> np.ndarray:
@@ -66,13 +66,13 @@ def discretize(scene: Scene) -> Discretization:
     h = scene.spacing
     tr = CellTransform((ny, nx), scene.periodic, scene["spectral"]["threads"])
     k2 = symbol(scene)
-    k4 = k2 * k2
+    inverse = InverseSymbol(k2)
 
     def lap(v):
         return tr.apply(v, -k2)
 
     def solve(a, b, r):
-        return tr.apply(r, 1.0 / (1.0 + a * k2 + b * k4))
+        return tr.apply(r, inverse(a, b))
 
     W = np.full(nx * ny, h * h)
 

@@ -21,11 +21,10 @@ sum (half weights on boundary nodes), and ``apply`` keeps that one.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 
 import numpy as np
 import pyfftw
-
-from .discretization import with_mass
 
 
 def wavenumbers(shape, size, periodic) -> tuple[np.ndarray, np.ndarray]:
@@ -108,4 +107,25 @@ class CellTransform:
         spec = self.forward(v)
         spec *= multiplier
         out = self.backward()
-        return with_mass(out, self.weights, multiplier.flat[0].real * mean)
+        out += multiplier.flat[0].real * mean - self.weights @ out  # the weights sum to 1
+        return out
+
+
+class InverseSymbol:
+    """(a, b) -> 1 / (1 + a lam + b lam^2): the resolvent (I - a L + b L^2)^-1's eigenvalues for a
+    fixed symbol lam = -eig(L). The last ``keep`` are kept: Newton's Krylov iterations and an adaptive
+    step's trials ask for the same few (a, b) many times over, and the division costs as much as a
+    transform."""
+
+    def __init__(self, lam: np.ndarray, keep: int = 16):
+        self.lam, self.keep = lam, keep
+        self._kept: OrderedDict = OrderedDict()
+
+    def __call__(self, a: float, b: float) -> np.ndarray:
+        d = self._kept.get((a, b))
+        if d is None:
+            d = 1.0 / (1.0 + a * self.lam + b * self.lam * self.lam)
+            self._kept[(a, b)] = d
+            if len(self._kept) > self.keep:
+                self._kept.popitem(last=False)
+        return d

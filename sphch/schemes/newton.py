@@ -47,9 +47,11 @@ from .control import ladder_up
 from .model import implicit_inverse
 from .splitting import Splitting
 
-# GMRES's relative tolerance for the first update (looser, 1e-1, with the former damped update, let
-# the seed's sharp box drive iterates onto c = 1); later updates are asked for FORCING x the stop over
-# the last update, within [KRYLOV_RTOL_MIN, KRYLOV_RTOL] (``solve``)
+# GMRES's relative tolerance for the first update: KRYLOV_RTOL_FIRST where D stays below the preconditioner's
+# cap, tightened by cap / max D where a bulk phase's D exceeds it (the Lambda scaling shrinks those rows in the
+# norm GMRES stops on by that factor), down to KRYLOV_RTOL (``_first_rtol``); later updates are asked for
+# FORCING x the stop over the last update, within [KRYLOV_RTOL_MIN, the first's]
+KRYLOV_RTOL_FIRST = 0.1
 KRYLOV_RTOL = 1e-2
 KRYLOV_RTOL_MIN = 1e-4
 FORCING = 0.1
@@ -97,6 +99,20 @@ def s_cap(model) -> float:
     """``CAP_FACTOR`` kappa lap_bound on the ladder: the largest S the preconditioner takes, and the scale of
     D below which an update is measured in c alone (``solve``)."""
     return ladder_up(CAP_FACTOR * model.fe.kappa * model.disc.lap_bound)
+
+
+def _first_rtol(D, s_cap) -> float:
+    """GMRES's relative tolerance for a step's first Newton update (``KRYLOV_RTOL_FIRST`` and the
+    constants beside it).
+
+    The first update's size is about the predictor's error, a few times the step's local error, and
+    the stop a tenth of that error: a tenth of the update is as close as the first update needs to
+    be (on the paper's scene a looser one cost more steps, a tighter one more iterations). In a bulk
+    phase whose D exceeds the cap, GMRES sees the update's error shrunk by cap / D, so it is asked
+    for that much more, down to ``KRYLOV_RTOL``: at 0.1 there, the kT = 0.1 quench's Newton turned
+    to the factorisation hundreds of times."""
+    d_max = float(np.max(D))
+    return KRYLOV_RTOL_FIRST if d_max <= s_cap else max(KRYLOV_RTOL, KRYLOV_RTOL_FIRST * s_cap / d_max)
 
 
 def _preconditioner(D, s_cap):
@@ -249,8 +265,8 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
     Returns the solution and the last contraction measured.
 
     Inexact Newton with a forcing term in the manner of Eisenstat and Walker: the first update is
-    solved to ``KRYLOV_RTOL``, each later one to ``FORCING`` times the stop over the last update's
-    size, so that the linear error stays below the stop the iteration is closing on. A fixed 1e-2
+    solved to ``_first_rtol`` (0.1, less in a deep bulk), each later one to ``FORCING`` times the
+    stop over the last update's size, so that the linear error stays below the stop the iteration is closing on. A fixed 1e-2
     held deep quenches above it: on kT = 0.05 the updates cycled at interface nodes for all
     iterations, where the same systems solved to 1e-8 converge in two. In a bulk phase the
     residual moves with ln c only by about h M kT |Lmu_ii|, so a small linear error there moves
@@ -271,10 +287,12 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
     c = guess.copy()
     R = system.residual(c)
     cap = s_cap(split.model)
-    rho, previous, rtol = contraction, None, KRYLOV_RTOL
+    rho, previous, first = contraction, None, None
     factorise = False
     for it in range(1, MAX_NEWTON + 1):
         D = split.curvature(c, system.theta)
+        if first is None:
+            rtol = first = _first_rtol(D, cap)
         delta = jacobian_solve(split.model, a, h, kh, D, -R, counts, rtol, system.lu, factorise)
         counts.newton += 1
         delta = with_mass(delta, W, 0.0)
@@ -296,7 +314,7 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
         if bent <= stop and (size <= stop or (rho < 1.0 and rho * size <= (1.0 - rho) * stop)):
             counts.newton_max = max(counts.newton_max, it)
             return c, (rho if it > 1 else contraction)
-        rtol = min(KRYLOV_RTOL, max(KRYLOV_RTOL_MIN, FORCING * stop / size))
+        rtol = min(first, max(KRYLOV_RTOL_MIN, FORCING * stop / size))
         R = system.residual(c)
         if not np.all(np.isfinite(R)):
             raise NewtonFailure("residual not finite")

@@ -50,7 +50,7 @@ from scipy.sparse import linalg as spla
 from ..discretization import with_mass
 from .kernels import Kernel
 from .operators import lattice_stencil
-from ..transforms import CellTransform, wavenumbers
+from ..transforms import CellTransform, InverseSymbol, wavenumbers
 
 RTOL = 1e-10
 RESTART = 60
@@ -97,7 +97,7 @@ class KrylovResolvent:
         self.transform = CellTransform(shape, particles.periodic, threads)
         kx, ky = wavenumbers(shape, particles.size, particles.periodic)
         self.lam = lattice_symbol(kernel, particles.spacing, kx, ky, laplacian)
-        self._diag: OrderedDict = OrderedDict()
+        self._inverse_symbol = InverseSymbol(self.lam, SYMBOL_CACHE)
         n = particles.n
         self._shape = (n, n)
         self.exact = self._is_lattice_operator()
@@ -113,16 +113,6 @@ class KrylovResolvent:
         v = np.random.default_rng(0).standard_normal(self._shape[0])
         Lv = self.L @ v
         return bool(np.linalg.norm(Lv - self.transform.apply(v, -self.lam)) <= EXACT * np.linalg.norm(Lv))
-
-    def _inverse_symbol(self, a, b):
-        key = (a, b)
-        d = self._diag.get(key)
-        if d is None:
-            d = 1.0 / (1.0 + a * self.lam + b * self.lam**2)
-            self._diag[key] = d
-            if len(self._diag) > SYMBOL_CACHE:
-                self._diag.popitem(last=False)
-        return d
 
     def precondition(self, a, b, r):
         return self.transform.apply(r, self._inverse_symbol(a, b))

@@ -282,7 +282,8 @@ def _lattice_resolvent(a: Assembly, consistent: bool, stats: dict):
             stats["solves"] += 1
             return apply(r, inverse(alpha, beta))
 
-        return solve, lambda v: apply(v, -lam), None
+        minus_lam = -lam
+        return solve, lambda v: apply(v, minus_lam), None
 
     if consistent:
         inv_mass, mass_times = splu(a.mass.tocsc()).solve, a.mass.__matmul__

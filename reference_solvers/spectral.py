@@ -67,9 +67,10 @@ def discretize(scene: Scene) -> Discretization:
     tr = CellTransform((ny, nx), scene.periodic, scene["spectral"]["threads"])
     k2 = symbol(scene)
     inverse = InverseSymbol(k2)
+    minus_k2 = -k2
 
     def lap(v):
-        return tr.apply(v, -k2)
+        return tr.apply(v, minus_k2)
 
     def solve(a, b, r):
         return tr.apply(r, inverse(a, b))

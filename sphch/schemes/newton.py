@@ -266,11 +266,12 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
 
     Inexact Newton with a forcing term in the manner of Eisenstat and Walker: the first update is
     solved to ``_first_rtol`` (0.1, less in a deep bulk), each later one to ``FORCING`` times the
-    stop over the last update's size, so that the linear error stays below the stop the iteration is closing on. A fixed 1e-2
-    held deep quenches above it: on kT = 0.05 the updates cycled at interface nodes for all
-    iterations, where the same systems solved to 1e-8 converge in two. In a bulk phase the
-    residual moves with ln c only by about h M kT |Lmu_ii|, so a small linear error there moves
-    ln c, and with it the chemical potential kT ln c the interface next to it sees, by a lot.
+    stop over the last update's size, so that the linear error stays below the stop the iteration
+    is closing on. A fixed 1e-2 held deep quenches above it: on kT = 0.05 the updates cycled at
+    interface nodes for all iterations, where the same systems solved to 1e-8 converge in two. In a
+    bulk phase the residual moves with ln c only by about h M kT |Lmu_ii|, so a small linear error
+    there moves ln c, and with it the chemical potential kT ln c the interface next to it sees, by a
+    lot.
 
     Updates are measured in mu's units in the bulk (the module's docstring), and where the
     iteration contracts in c but not in those units (contraction above ``LU_CONTRACTION`` in mu,

@@ -56,7 +56,6 @@ RTOL = 1e-10
 RESTART = 60
 MAX_CYCLES = 20
 LU_CACHE = 6        # factorisations kept (the scheme alternates a few step sizes)
-SYMBOL_CACHE = 16   # preconditioner diagonals kept, one per (a, b)
 KRYLOV_METHODS = ("cg", "gmres")
 EXACT = 1e-12  # relative difference below which L is taken to be the lattice operator
 
@@ -97,7 +96,7 @@ class KrylovResolvent:
         self.transform = CellTransform(shape, particles.periodic, threads)
         kx, ky = wavenumbers(shape, particles.size, particles.periodic)
         self.lam = lattice_symbol(kernel, particles.spacing, kx, ky, laplacian)
-        self._inverse_symbol = InverseSymbol(self.lam, SYMBOL_CACHE)
+        self._inverse_symbol = InverseSymbol(self.lam)
         n = particles.n
         self._shape = (n, n)
         self.exact = self._is_lattice_operator()

@@ -95,6 +95,12 @@ class Discretization:
         return self.lap_mu_raw or self.lap_mu
 
     @property
+    def exact_resolvent(self) -> bool:
+        """Whether ``solve`` inverts (I - a Lmu + b Lmu Lc) with this discretization's own Lmu and Lc (to
+        round-off, or to its own tolerance): a method that hands over ``precondition`` says it does not."""
+        return self.precondition is None
+
+    @property
     def approximate_solve(self) -> Callable[[float, float, Vector], Vector]:
         return self.precondition or self.solve
 

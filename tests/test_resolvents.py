@@ -7,11 +7,14 @@ so a symbol kept under too short a key is handed back for the wrong step.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from sphch import scene as scenes
 from sphch.methods import get
+from sphch.schemes import newton
 
 PERIODIC = {"domain": {"size": [12, 10], "spacing": 1.0, "boundary": "periodic"}, "time": {"t_end": 1.0}}
 FREE = {"domain": {"size": [12, 10], "spacing": 1.0, "boundary": "free"}, "time": {"t_end": 1.0}}
@@ -27,3 +30,22 @@ def test_the_resolvent_inverts_its_operator_at_pairs_sharing_a_or_b(method, raw)
         x = disc.solve(a, b, r)
         back = x - a * disc.lap_mu(x) + b * disc.lap_mu(disc.lap_c(x))
         assert np.abs(back - r).max() <= 1e-9 * np.abs(r).max(), (a, b)
+
+
+@pytest.mark.parametrize("method", ["fd", "spectral", "fem", "sph"])
+@pytest.mark.parametrize("raw", [PERIODIC, FREE], ids=["periodic", "free"])
+def test_newtons_preconditioned_operator_is_the_preconditioner_applied_to_the_jacobian(method, raw):
+    """Newton's GMRES runs on Lambda^-1 P^-1 J written as Lambda^-1 v - Lambda^-1 P^-1 h M Lmu ((D - S) v)
+    (``newton.operators``), which holds only where the resolvent inverts P itself: checked against the
+    preconditioner applied to the Jacobian, with D across the spinodal and the bulk and the Lambda scaling on."""
+    disc = get(method).discretize(scenes.validate(raw))
+    model = SimpleNamespace(disc=disc, fe=SimpleNamespace(M=1.3))
+    rng = np.random.default_rng(6)
+    D, v = rng.uniform(-1.2, 21.0, disc.n), rng.standard_normal(disc.n)
+    S = 5.0
+    jac, prec, pjac = newton.operators(model, 1.5, 0.7, 2.4, D, SimpleNamespace(solves=0), S, np.maximum(D, S) / S)
+    if not disc.exact_resolvent:  # fem's P1 lattice inverse at free corners: a preconditioner only
+        assert method == "fem" and raw is FREE and pjac is None
+        return
+    want = prec(jac(v))
+    assert np.abs(pjac(v) - want).max() <= 1e-9 * np.abs(want).max()

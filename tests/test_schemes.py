@@ -196,8 +196,10 @@ def test_the_preconditioners_s_between_the_interfaces_and_the_bulk_saves_gmres_i
     """A linear system of the paper's scene (32^2, fd, t ~ 2000, h = 22.6: D from -1.14 in the interfaces to
     20.9 in the bulk; recorded in tests/data). The resolvent at S = sqrt(|min D| max D) with the Lambda
     scaling reaches GMRES's tolerance in at most 0.6 of the iterations it takes at S = max D (measured
-    13 against 29), and the update is the dense solve's to within the tolerance (measured 1.5e-4 of its
-    largest entry)."""
+    13 against 29, scipy's GMRES stopping on the preconditioned residual and on J's own). ``jacobian_solve``,
+    which runs GMRES on the preconditioned system and stops on its residual alone at half the tolerance
+    (D stays below 4 S_cap here), takes no more (measured 8), and its update is the dense solve's to within
+    the tolerance (measured 0.09 of it)."""
     s = _recorded_system("paper_newton_system", **{"domain.size": [32, 32]})
     D = s.D
     traj = schemes.Trajectory()
@@ -216,7 +218,7 @@ def test_the_preconditioners_s_between_the_interfaces_and_the_bulk_saves_gmres_i
 
     S, _ = newton._preconditioner(D, np.inf)
     assert S == pytest.approx(math.sqrt(-D.min() * D.max()), rel=0.2)
-    assert traj.krylov == iterations(S) <= 0.6 * iterations(float(np.max(D)))
+    assert traj.krylov <= iterations(S) <= 0.6 * iterations(float(np.max(D)))
 
 
 def test_stabilised_bdf2_reports_its_lag_on_a_deep_quench():

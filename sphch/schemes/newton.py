@@ -55,6 +55,9 @@ KRYLOV_RTOL_FIRST = 0.1
 KRYLOV_RTOL = 1e-2
 KRYLOV_RTOL_MIN = 1e-4
 FORCING = 0.1
+# Where no bulk D exceeds LU_BULK x the cap, GMRES on the resolvent stops on the preconditioned residual alone,
+# asked for this fraction of the tolerance; beyond it, also on J's own residual (``jacobian_solve``)
+UNCHECKED = 0.5
 KRYLOV_RESTART = 40
 KRYLOV_CYCLES = 5
 MAX_NEWTON = 12
@@ -177,7 +180,8 @@ def _update(c, delta, W, singular: bool) -> tuple[np.ndarray, float]:
 
 def _gmres(jac, rhs, prec, rtol, counts, iterations: int = KRYLOV_RESTART * KRYLOV_CYCLES
            ) -> tuple[np.ndarray, bool]:
-    """GMRES (scipy) on J x = rhs with the preconditioner ``prec``: x, and whether it reached ``rtol``.
+    """GMRES (scipy) on J x = rhs with the preconditioner ``prec`` (None: ``jac`` and ``rhs`` are
+    preconditioned already): x, and whether it reached ``rtol``.
 
     Left-preconditioned (scipy's ``M``), so the iteration stops on the preconditioned residual P^-1 r,
     which approximates the update's error, as well as on r; stopping on r alone (right preconditioning)
@@ -190,13 +194,33 @@ def _gmres(jac, rhs, prec, rtol, counts, iterations: int = KRYLOV_RESTART * KRYL
 
     restart = min(KRYLOV_RESTART, iterations)
     x, info = spla.gmres(spla.LinearOperator((n, n), matvec=jac, dtype=float), rhs,
-                         M=spla.LinearOperator((n, n), matvec=prec, dtype=float),
+                         M=None if prec is None else spla.LinearOperator((n, n), matvec=prec, dtype=float),
                          rtol=rtol, atol=0.0, restart=restart, maxiter=max(iterations // restart, 1),
                          callback=tick, callback_type="pr_norm")
     counts.krylov += iters[0]
     if not np.all(np.isfinite(x)):
         raise NewtonFailure("Krylov solution not finite")
     return x, info == 0
+
+
+def _gmres_checked(jac, pjac, prec, rhs, rtol, counts) -> tuple[np.ndarray, bool]:
+    """GMRES on P^-1 J x = P^-1 rhs with ``pjac`` = P^-1 J evaluated as one operator, stopped as scipy's
+    left-preconditioned GMRES on (``jac``, ``prec``) stops: on the preconditioned residual, then, after each
+    cycle, on the residual of J itself, restarting with a tighter inner tolerance while that is above
+    ``rtol`` (the same iterations as scipy's, fewer operator evaluations)."""
+    goal = rtol * float(np.linalg.norm(rhs))
+    x, converged = _gmres(pjac, prec(rhs), None, rtol, counts, KRYLOV_RESTART)
+    factor = 1.0
+    for _ in range(KRYLOV_CYCLES - 1):
+        r = rhs - jac(x)
+        size = float(np.linalg.norm(r))
+        if size <= goal:
+            return x, True
+        # scipy's rule: an inner pass that left r above its goal is asked for a quarter as much again
+        factor = 0.25 * factor if converged else min(1.0, 1.5 * factor)
+        dx, converged = _gmres(pjac, prec(r), None, min(factor, goal / size), counts, KRYLOV_RESTART)
+        x = x + dx
+    return x, float(np.linalg.norm(rhs - jac(x))) <= goal
 
 
 class Factorisation:
@@ -217,6 +241,33 @@ class Factorisation:
         return self.solve
 
 
+def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, lam=None):
+    """Newton's Jacobian J v = a v - h M Lmu (D v - kh Lc v); the preconditioner
+    prec r = Lambda^-1 (a - h M Lmu (S - kh Lc))^-1 r by the method's resolvent (``_preconditioner``'s S
+    and Lambda, None: 1); and, where that resolvent inverts its operator P exactly (``exact_resolvent``),
+    prec J evaluated as one operator: J = P - h M Lmu (D - S), so
+
+        prec J v = Lambda^-1 v - prec(h M Lmu ((D - S) v)),
+
+    one Laplacian and one resolvent, where J and then prec cost three Laplacians and one (None otherwise)."""
+    disc, M = model.disc, model.fe.M
+    scale = 1.0 if lam is None else 1.0 / lam
+
+    def jac(v):
+        return a * v - h * M * disc.lap_mu(D * v - kh * disc.lap_c(v))
+
+    def prec(r):
+        counts.solves += 1
+        return scale * implicit_inverse(disc, r, h, M, S, kh, a, approximate=True)
+
+    DS = D - S
+
+    def pjac(v):
+        return scale * v - prec((h * M) * disc.lap_mu(DS * v))
+
+    return jac, prec, (pjac if disc.exact_resolvent else None)
+
+
 def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: float,
                    lu: Factorisation | None = None, factorise: bool = False):
     """x with J x = rhs, J v = a v - h M Lmu (D v - kh Lc v): Newton's update.
@@ -230,28 +281,33 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     are the method's own). ``factorise`` goes to the factorisation without trying the resolvent
     (``solve`` asks for it where the resolvent's GMRES converges but leaves the bulk's rows
     unsolved). The resolvent comes first because a factorisation costs ten and more of its GMRES
-    solves where those converge (docs/schemes.md has the numbers)."""
-    disc, M = model.disc, model.fe.M
+    solves where those converge (docs/schemes.md has the numbers).
 
-    def jac(v):
-        return a * v - h * M * disc.lap_mu(D * v - kh * disc.lap_c(v))
-
+    Where the resolvent inverts its operator exactly, GMRES runs on the preconditioned system itself
+    (``operators``) and stops on its residual, Lambda^-1 P^-1 r, asked for ``UNCHECKED`` of ``rtol``;
+    except where a bulk phase's D exceeds ``LU_BULK`` x the cap: there the scaling hides the bulk's rows,
+    and the residual of J is held to ``rtol`` too, as scipy's left-preconditioned GMRES does
+    (``_gmres_checked``)."""
+    disc = model.disc
+    jac, prec, pjac = None, None, None
     if lu is not None and lu.solve is not None:
+        jac = operators(model, a, h, kh, D, counts)[0]
         x, converged = _gmres(jac, rhs, lu.solve, rtol, counts, STALE_ITERATIONS)
     elif factorise and lu is not None:
         converged = False
     else:
-        S, lam = _preconditioner(D, s_cap(model))
-
-        def prec(r):
-            counts.solves += 1
-            y = implicit_inverse(disc, r, h, M, S, kh, a, approximate=True)
-            return y if lam is None else y / lam
-
-        x, converged = _gmres(jac, rhs, prec, rtol, counts)
+        cap = s_cap(model)
+        jac, prec, pjac = operators(model, a, h, kh, D, counts, *_preconditioner(D, cap))
+        if pjac is None:
+            x, converged = _gmres(jac, rhs, prec, rtol, counts)
+        elif float(np.max(D)) > LU_BULK * cap:
+            x, converged = _gmres_checked(jac, pjac, prec, rhs, rtol, counts)
+        else:
+            x, converged = _gmres(pjac, prec(rhs), None, UNCHECKED * rtol, counts)
     if converged or lu is None:
         return x
-    x, _ = _gmres(jac, rhs, lu.refresh(disc, a, h * M, kh, D, counts), rtol, counts)
+    jac = jac or operators(model, a, h, kh, D, counts)[0]
+    x, _ = _gmres(jac, rhs, lu.refresh(disc, a, h * model.fe.M, kh, D, counts), rtol, counts)
     return x
 
 

@@ -3,14 +3,43 @@
 ``paper_periodic.toml`` to t = 30000 with every method, at the default scheme (``implicit`` at
 its default tolerance; the same runs the other modules time), at ``convex-splitting`` at the same
 tolerance and at the former default (``semi-implicit`` at its default tolerance 1e-3): wall time
-of each and the ratios default / former and convex-splitting / former. The time error of each is not the same: the time-accuracy study
-measures it (the former default's separation time on this scene comes out several per cent
-late), so this is speed at unequal accuracy.
+of each and the ratios default / former and convex-splitting / former. The time error of each is
+not the same: the time-accuracy study measures it (the former default's separation time on this
+scene comes out several per cent late), so this is speed at unequal accuracy.
+
+The former scheme of this tree is not the code the time-integration work started from: it now
+measures its own stabilisation lag, which costs resolvent solves. So the default is also timed
+against the tree of ``BASELINE`` itself running its own default (``semi-implicit``, 1e-3), taken
+from this clone's git history into a temporary folder and run in a subprocess, one method after
+the other (a clone without that history reports why and gives no ratio).
 """
 
 from __future__ import annotations
 
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
 from .common import paper, timed
+
+BASELINE = "6eea4d3"  # the commit whose default paper_periodic run the time-integration work set out to match
+ROOT = Path(__file__).resolve().parent.parent
+_BASELINE_RUN = r"""
+import json, sys, time
+from bench.common import paper
+from sphch import run
+sc = paper("paper_periodic")
+run.simulate(sc.with_overrides({"time.t_end": 100.0}), sys.argv[1])  # numba and FFTW plans of that tree
+t = time.perf_counter()
+summary, _ = run.simulate(sc, sys.argv[1])
+print(json.dumps({"wall": time.perf_counter() - t, "status": summary["status"], "steps": summary["steps"]}))
+"""
 
 METHODS = ("spectral", "fd", "fem", "sph")
 FORMER = {"time.scheme": "semi-implicit", "time.tolerance": 1e-3}
@@ -22,6 +51,44 @@ def _cost(summary: dict, wall: float) -> str:
             f"{summary['krylov_iterations']} Krylov iterations, {wall:.3g} s")
 
 
+def baseline_tree(where: Path) -> str | None:
+    """Extract ``BASELINE``'s tree into ``where``; None, or why it could not be."""
+    try:
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", BASELINE],
+                                 capture_output=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        err = getattr(exc, "stderr", b"") or b""
+        return f"{BASELINE} is not in this clone's git history ({err.decode().strip() or exc})"
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(where, filter="data")
+    return None
+
+
+def baseline_wall(where: Path, method: str) -> dict:
+    """The baseline tree's default paper_periodic run of ``method``, in a subprocess that imports it."""
+    env = {**os.environ, "PYTHONPATH": str(where)}
+    out = subprocess.run([sys.executable, "-c", _BASELINE_RUN, method], cwd=where, env=env, capture_output=True,
+                         text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def _baseline_rows(walls: dict) -> list[dict]:
+    with tempfile.TemporaryDirectory(prefix="sphch-baseline-") as tmp:
+        why = baseline_tree(Path(tmp))
+        rows = []
+        for method, (new, wall_new) in walls.items():
+            name = f"paper_periodic t=30000 {method}: wall time default / {BASELINE}'s default"
+            if why is None:
+                old = baseline_wall(Path(tmp), method)
+                value = wall_new / old["wall"]
+                note = (f"default: {_cost(new, wall_new)}; {BASELINE}: {old['status']}, {old['steps']} steps, "
+                        f"{old['wall']:.3g} s")
+            else:
+                value, note = math.nan, why
+            rows.append({"group": "schemes", "name": name, "value": value, "unit": "ratio", "note": note})
+    return rows
+
+
 def run() -> list[dict]:
     sc = paper("paper_periodic")
     rows = []
@@ -31,9 +98,10 @@ def run() -> list[dict]:
         old, wall_old = timed(sc.with_overrides(FORMER), method)
         former = f"former: {old['status']}, {old['steps']} steps, {wall_old:.3g} s"
         rows.append({"group": "schemes", "name": f"paper_periodic t=30000 {method}: wall time default / former scheme",
-                     "value": wall_new / wall_old, "unit": "ratio", "note": f"default: {_cost(new, wall_new)}; {former}"})
+                     "value": wall_new / wall_old, "unit": "ratio",
+                     "note": f"default: {_cost(new, wall_new)}; {former}"})
         rows.append({"group": "schemes",
                      "name": f"paper_periodic t=30000 {method}: wall time convex-splitting / former scheme",
                      "value": wall_convex / wall_old, "unit": "ratio",
                      "note": f"convex-splitting: {_cost(convex, wall_convex)}; {former}"})
-    return rows
+    return rows + _baseline_rows({m: timed(sc, m) for m in METHODS})

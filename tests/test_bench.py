@@ -3,6 +3,7 @@ while timing, min and median of repeated measurements. Times themselves are neve
 
 from __future__ import annotations
 
+import subprocess
 import sys
 
 from bench import bench_cost, common
@@ -35,3 +36,18 @@ def test_the_cost_probe_times_steady_steps_apart_from_the_profiled_pass():
     assert got["steps_timed"] == round((bench_cost.LONG - bench_cost.SHORT) / 0.25)
     assert 0 < got["step_cpu"] <= got["step_cpu_median"]
     assert 0 < got["library_share"] < 1
+
+
+def test_the_baseline_tree_comes_from_git_history_or_says_why_not(tmp_path, monkeypatch):
+    """bench_schemes times the default against the tree of the commit the time-integration work started
+    from; a clone without it reports that instead of a ratio."""
+    from bench import bench_schemes
+    have = subprocess.run(["git", "-C", str(bench_schemes.ROOT), "cat-file", "-e",
+                           f"{bench_schemes.BASELINE}^{{commit}}"], capture_output=True).returncode == 0
+    if have:
+        assert bench_schemes.baseline_tree(tmp_path / "old") is None
+        assert (tmp_path / "old" / "sphch" / "run.py").is_file()
+        assert (tmp_path / "old" / "studies" / "scenes" / "paper_periodic.toml").is_file()
+    monkeypatch.setattr(bench_schemes, "BASELINE", "0000000")
+    why = bench_schemes.baseline_tree(tmp_path / "none")
+    assert why is not None and "0000000" in why

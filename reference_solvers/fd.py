@@ -125,6 +125,9 @@ def discretize(scene: Scene) -> Discretization:
     def solve(a, b, r):
         return tr.apply(r, inverse(a, b))
 
+    def solve_lap(a, b, r):
+        return tr.apply(r, inverse.of_laplacian(a, b))
+
     def gradient_energy(c):
         """1/2 sum over cell faces of (c_i - c_j)^2 (= h^2 |grad c|^2 / 2 per face): -1/2 c.W L c."""
         f = c.reshape(ny, nx)
@@ -147,6 +150,7 @@ def discretize(scene: Scene) -> Discretization:
         lap_mu=lap,
         lap_c=lap,
         solve=solve,
+        solve_lap=solve_lap,
         gradient_energy=gradient_energy,
         sample=sample,
         lap_bound=float(lam.max()),

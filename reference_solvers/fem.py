@@ -282,8 +282,12 @@ def _lattice_resolvent(a: Assembly, consistent: bool, stats: dict):
             stats["solves"] += 1
             return apply(r, inverse(alpha, beta))
 
+        def solve_lap(alpha, beta, r):
+            stats["solves"] += 1
+            return apply(r, inverse.of_laplacian(alpha, beta))
+
         minus_lam = -lam
-        return solve, lambda v: apply(v, minus_lam), None
+        return solve, lambda v: apply(v, minus_lam), None, solve_lap
 
     if consistent:
         inv_mass, mass_times = splu(a.mass.tocsc()).solve, a.mass.__matmul__
@@ -314,7 +318,7 @@ def _lattice_resolvent(a: Assembly, consistent: bool, stats: dict):
                                f"iterations at (a, b) = ({alpha:g}, {beta:g})")
         return with_mass(x, W, float(W @ r))
 
-    return solve, lambda v: -inv_mass(K @ v), precondition
+    return solve, lambda v: -inv_mass(K @ v), precondition, None
 
 
 def _lumped_laplacian(a: Assembly) -> sp.csr_array:
@@ -329,7 +333,7 @@ def discretize(scene: Scene) -> Discretization:
     a = assemble(layout)
     stats = {"solves": 0, "cg_iterations": 0, "element": layout.element,
              "mass": scene["fem"]["mass"]}
-    solve, lap, precondition = _lattice_resolvent(a, consistent, stats)
+    solve, lap, precondition, solve_lap = _lattice_resolvent(a, consistent, stats)
     K = a.stiffness
     return Discretization(
         method="fem",
@@ -344,6 +348,7 @@ def discretize(scene: Scene) -> Discretization:
         lap_bound=_lap_bound(layout, consistent),
         stats=stats,
         precondition=precondition,
+        solve_lap=solve_lap,
         matrices=squared(lambda: _lumped_laplacian(a)),
     )
 

@@ -75,6 +75,9 @@ def discretize(scene: Scene) -> Discretization:
     def solve(a, b, r):
         return tr.apply(r, inverse(a, b))
 
+    def solve_lap(a, b, r):
+        return tr.apply(r, inverse.of_laplacian(a, b))
+
     W = np.full(nx * ny, h * h)
 
     def gradient_energy(c):
@@ -99,6 +102,7 @@ def discretize(scene: Scene) -> Discretization:
         lap_mu=lap,
         lap_c=lap,
         solve=solve,
+        solve_lap=solve_lap,
         gradient_energy=gradient_energy,
         sample=sample,
         lap_bound=float(k2.max()),

@@ -32,6 +32,11 @@ resolvent as the preconditioner of its own Krylov method (Newton's, ``schemes.ne
 that instead (``approximate_solve``): an outer Krylov method corrects what the approximation
 misses, so solving the inner system exactly buys nothing.
 
+A method whose resolvent is exact may also hand over ``solve_lap(a, b, r)``, the same inverse applied to
+Lmu r in one pass (a method that diagonalises Lmu and the resolvent by one transform multiplies by
+-lam / (1 + a lam + b lam^2) once); Newton's preconditioned Jacobian is made of it
+(``resolvent_of_laplacian``, which is ``solve(a, b, lap_mu(r))`` otherwise).
+
 A method may also hand over ``matrices()``: Lmu and Lmu Lc as sparse matrices (exact, or a sparse
 approximation of a method whose operators are not sparse), from which Newton's method assembles
 its Jacobian with the variable f'' where the resolvent at one S is too far from it (deep
@@ -89,6 +94,8 @@ class Discretization:
     precondition: Callable[[float, float, Vector], Vector] | None = None
     # () -> (Lmu, Lmu Lc) as scipy sparse matrices, or a sparse approximation (None: none offered)
     matrices: Callable[[], tuple] | None = None
+    # x of (I - a Lmu + b Lmu Lc) x = Lmu r in one pass, where the method diagonalises both (None: solve(lap_mu))
+    solve_lap: Callable[[float, float, Vector], Vector] | None = None
 
     @property
     def raw_lap_mu(self) -> Callable[[Vector], Vector]:
@@ -99,6 +106,10 @@ class Discretization:
         """Whether ``solve`` inverts (I - a Lmu + b Lmu Lc) with this discretization's own Lmu and Lc (to
         round-off, or to its own tolerance): a method that hands over ``precondition`` says it does not."""
         return self.precondition is None
+
+    @property
+    def resolvent_of_laplacian(self) -> Callable[[float, float, Vector], Vector]:
+        return self.solve_lap or (lambda a, b, r: self.solve(a, b, self.lap_mu(r)))
 
     @property
     def approximate_solve(self) -> Callable[[float, float, Vector], Vector]:

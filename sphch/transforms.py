@@ -122,10 +122,19 @@ class InverseSymbol:
         self._kept: OrderedDict = OrderedDict()
 
     def __call__(self, a: float, b: float) -> np.ndarray:
-        d = self._kept.get((a, b))
+        return self._get(a, b, False)
+
+    def of_laplacian(self, a: float, b: float) -> np.ndarray:
+        """-lam / (1 + a lam + b lam^2): the resolvent applied to L, in one multiplication."""
+        return self._get(a, b, True)
+
+    def _get(self, a: float, b: float, lap: bool) -> np.ndarray:
+        d = self._kept.get((a, b, lap))
         if d is None:
             d = 1.0 / (1.0 + a * self.lam + b * self.lam * self.lam)
-            self._kept[(a, b)] = d
+            if lap:
+                d = -self.lam * d
+            self._kept[(a, b, lap)] = d
             if len(self._kept) > self.keep:
                 self._kept.popitem(last=False)
         return d

@@ -1,4 +1,5 @@
-"""Every method's resolvent solves (I - a Lmu + b Lmu Lc) x = r, checked through the method's own operators.
+"""Every method's resolvent solves (I - a Lmu + b Lmu Lc) x = r, checked through the method's own operators
+(and its one-pass form on Lmu r, where it has one).
 
 The FFT-diagonal resolvents keep their inverse symbol per (a, b) (``transforms.InverseSymbol``); the pairs
 below share an a or a b, as a Newton solve's preconditioner and the error estimate's filter at S = 0 do,
@@ -30,6 +31,9 @@ def test_the_resolvent_inverts_its_operator_at_pairs_sharing_a_or_b(method, raw)
         x = disc.solve(a, b, r)
         back = x - a * disc.lap_mu(x) + b * disc.lap_mu(disc.lap_c(x))
         assert np.abs(back - r).max() <= 1e-9 * np.abs(r).max(), (a, b)
+        if disc.solve_lap is not None:  # the one-pass resolvent of Lmu r, where the method has one
+            want = disc.solve(a, b, disc.lap_mu(r))
+            assert np.abs(disc.solve_lap(a, b, r) - want).max() <= 1e-9 * np.abs(want).max(), (a, b)
 
 
 @pytest.mark.parametrize("method", ["fd", "spectral", "fem", "sph"])

@@ -247,9 +247,11 @@ def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, l
     and Lambda, None: 1); and, where that resolvent inverts its operator P exactly (``exact_resolvent``),
     prec J evaluated as one operator: J = P - h M Lmu (D - S), so
 
-        prec J v = Lambda^-1 v - prec(h M Lmu ((D - S) v)),
+        prec J v = Lambda^-1 [v - P^-1 h M Lmu ((D - S) v)],
 
-    one Laplacian and one resolvent, where J and then prec cost three Laplacians and one (None otherwise)."""
+    one resolvent of a Laplacian (``Discretization.resolvent_of_laplacian``: one transform pair where the
+    method diagonalises both), where J and then prec cost three Laplacians and one resolvent (None
+    otherwise)."""
     disc, M = model.disc, model.fe.M
     scale = 1.0 if lam is None else 1.0 / lam
 
@@ -260,10 +262,11 @@ def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, l
         counts.solves += 1
         return scale * implicit_inverse(disc, r, h, M, S, kh, a, approximate=True)
 
-    DS = D - S
+    DS, of_lap, hM = D - S, disc.resolvent_of_laplacian, h * M
 
     def pjac(v):
-        return scale * v - prec((h * M) * disc.lap_mu(DS * v))
+        counts.solves += 1
+        return scale * (v - of_lap(hM * S / a, hM * kh / a, (hM / a) * (DS * v)))
 
     return jac, prec, (pjac if disc.exact_resolvent else None)
 

@@ -132,6 +132,7 @@ def discretize(scene) -> Discretization:
         stats=solve.stats,
         lap_mu_raw=lambda v: L @ v,
         precondition=getattr(solve, "approximation", None),
+        solve_lap=getattr(solve, "of_laplacian", None),
         # the particles are the lattice's cells in its order (displaced, under disorder): its 5-point
         # stencil stands in for L, whose ~30 neighbours a row cost ten times as much to factorise
         matrices=squared(lambda: five_point_laplacian(scene)),

@@ -117,6 +117,17 @@ class KrylovResolvent:
         return self.transform.apply(r, self._inverse_symbol(a, b))
 
     @property
+    def of_laplacian(self):
+        """x of (I - a L + b L^2) x = L r in one transform where L is the lattice operator (None elsewhere)."""
+        if not self.exact:
+            return None
+
+        def solve_lap(a, b, r):
+            self.stats["solves"] += 1
+            return self.transform.apply(r, self._inverse_symbol.of_laplacian(a, b))
+        return solve_lap
+
+    @property
     def approximation(self):
         """The lattice inverse as the Discretization's ``precondition`` (None on the lattice, where
         the solve is that inverse already)."""

@@ -78,13 +78,16 @@ def _baseline_rows(walls: dict) -> list[dict]:
         rows = []
         for method, (new, wall_new) in walls.items():
             name = f"paper_periodic t=30000 {method}: wall time default / {BASELINE}'s default"
+            value, note = math.nan, why
             if why is None:
-                old = baseline_wall(Path(tmp), method)
-                value = wall_new / old["wall"]
-                note = (f"default: {_cost(new, wall_new)}; {BASELINE}: {old['status']}, {old['steps']} steps, "
-                        f"{old['wall']:.3g} s")
-            else:
-                value, note = math.nan, why
+                try:
+                    old = baseline_wall(Path(tmp), method)
+                except subprocess.CalledProcessError as exc:  # one method's failure costs only its own row
+                    note = f"{BASELINE}'s run failed: {' '.join((exc.stderr or '').strip().splitlines()[-1:])}"
+                else:
+                    value = wall_new / old["wall"]
+                    note = (f"default: {_cost(new, wall_new)}; {BASELINE}: {old['status']}, {old['steps']} steps, "
+                            f"{old['wall']:.3g} s")
             rows.append({"group": "schemes", "name": name, "value": value, "unit": "ratio", "note": note})
     return rows
 

@@ -291,8 +291,7 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     except where a bulk phase's D exceeds ``LU_BULK`` x the cap: there the scaling hides the bulk's rows,
     and the residual of J is held to ``rtol`` too, as scipy's left-preconditioned GMRES does
     (``_gmres_checked``)."""
-    disc = model.disc
-    jac, prec, pjac = None, None, None
+    disc, jac = model.disc, None
     if lu is not None and lu.solve is not None:
         jac = operators(model, a, h, kh, D, counts)[0]
         x, converged = _gmres(jac, rhs, lu.solve, rtol, counts, STALE_ITERATIONS)

@@ -11,7 +11,8 @@ The former scheme of this tree is not the code the time-integration work started
 measures its own stabilisation lag, which costs resolvent solves. So the default is also timed
 against the tree of ``BASELINE`` itself running its own default (``semi-implicit``, 1e-3), taken
 from this clone's git history into a temporary folder and run in a subprocess, one method after
-the other (a clone without that history reports why and gives no ratio).
+the other (a clone without that history reports why and gives no ratio). On a shared machine one
+pair of runs can differ by a fifth either way, so each tree runs ``REPEAT`` times, alternating.
 """
 
 from __future__ import annotations
@@ -20,13 +21,17 @@ import io
 import json
 import math
 import os
+import statistics
 import subprocess
 import sys
 import tarfile
 import tempfile
+import time
 from pathlib import Path
 
-from .common import paper, timed
+from sphch.run import simulate
+
+from .common import REPEAT, paper, timed
 
 BASELINE = "6eea4d3"  # the commit whose default paper_periodic run the time-integration work set out to match
 ROOT = Path(__file__).resolve().parent.parent
@@ -72,24 +77,45 @@ def baseline_wall(where: Path, method: str) -> dict:
     return json.loads(out.strip().splitlines()[-1])
 
 
-def _baseline_rows(walls: dict) -> list[dict]:
+def _wall(sc, method: str) -> tuple[dict, float]:
+    """A fresh run of this tree (not ``timed``'s kept one) and its wall time."""
+    t = time.perf_counter()
+    summary, _ = simulate(sc, method)
+    return summary, time.perf_counter() - t
+
+
+def _baseline_rows(sc) -> list[dict]:
+    """Default / ``BASELINE``'s default for each method: ``REPEAT`` runs of each, alternating between the
+    two trees so that both see the same spells of a shared machine's load, and the ratio of the fastest
+    of each (the cost without interference); the note gives every run and the ratio of the medians."""
     with tempfile.TemporaryDirectory(prefix="sphch-baseline-") as tmp:
         why = baseline_tree(Path(tmp))
         rows = []
-        for method, (new, wall_new) in walls.items():
+        for method in METHODS:
             name = f"paper_periodic t=30000 {method}: wall time default / {BASELINE}'s default"
             value, note = math.nan, why
             if why is None:
+                new_walls, old_walls = [], []
                 try:
-                    old = baseline_wall(Path(tmp), method)
+                    for _ in range(REPEAT):
+                        new, wall = _wall(sc, method)
+                        new_walls.append(wall)
+                        old = baseline_wall(Path(tmp), method)
+                        old_walls.append(old["wall"])
                 except subprocess.CalledProcessError as exc:  # one method's failure costs only its own row
                     note = f"{BASELINE}'s run failed: {' '.join((exc.stderr or '').strip().splitlines()[-1:])}"
                 else:
-                    value = wall_new / old["wall"]
-                    note = (f"default: {_cost(new, wall_new)}; {BASELINE}: {old['status']}, {old['steps']} steps, "
-                            f"{old['wall']:.3g} s")
+                    value = min(new_walls) / min(old_walls)
+                    note = (f"fastest of {REPEAT} alternating runs each; default: {_cost(new, min(new_walls))} "
+                            f"(all: {_list(new_walls)} s); {BASELINE}: {old['status']}, {old['steps']} steps "
+                            f"(all: {_list(old_walls)} s); ratio of the medians "
+                            f"{statistics.median(new_walls) / statistics.median(old_walls):.3g}")
             rows.append({"group": "schemes", "name": name, "value": value, "unit": "ratio", "note": note})
     return rows
+
+
+def _list(walls) -> str:
+    return ", ".join(f"{w:.3g}" for w in walls)
 
 
 def run() -> list[dict]:
@@ -107,4 +133,4 @@ def run() -> list[dict]:
                      "name": f"paper_periodic t=30000 {method}: wall time convex-splitting / former scheme",
                      "value": wall_convex / wall_old, "unit": "ratio",
                      "note": f"convex-splitting: {_cost(convex, wall_convex)}; {former}"})
-    return rows + _baseline_rows({m: timed(sc, m) for m in METHODS})
+    return rows + _baseline_rows(sc)

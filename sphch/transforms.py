@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 
+import numba
 import numpy as np
 import pyfftw
 
@@ -104,11 +105,38 @@ class CellTransform:
         10^4 steps is a visible mass drift, so the mean (``weights``) is restored.
         """
         mean = self.weights @ v.ravel()
-        spec = self.forward(v)
-        spec *= multiplier
+        _multiply(self.forward(v), multiplier)
         out = self.backward()
-        out += multiplier.flat[0].real * mean - self.weights @ out  # the weights sum to 1
+        _shift_mean(out, self.weights, multiplier.flat[0].real * mean)
         return out
+
+
+@numba.njit(cache=True)
+def _multiply(spec, multiplier):
+    """spec *= multiplier in place, a spectrum by a symbol of its shape (numpy casts a real symbol to
+    complex chunk by chunk, which costs as much again as the transform of a small field)."""
+    flat, m = spec.reshape(-1), multiplier.reshape(-1)
+    for i in range(flat.size):
+        flat[i] *= m[i]
+
+
+@numba.njit(cache=True)
+def _shift_mean(out, weights, mean):
+    """out shifted in place by a constant to the weighted mean ``mean`` (the weights sum to 1)."""
+    shift = mean - weights @ out
+    for i in range(out.size):
+        out[i] += shift
+
+
+@numba.njit(cache=True)
+def _resolvent_symbol(lam, a, b, lap):
+    """1 / (1 + a lam + b lam^2), times -lam where ``lap``, in one pass."""
+    out = np.empty_like(lam)
+    flat, values = out.reshape(-1), lam.reshape(-1)
+    for i in range(values.size):
+        x = values[i]
+        flat[i] = (-x if lap else 1.0) / (1.0 + a * x + b * x * x)
+    return out
 
 
 class InverseSymbol:
@@ -131,9 +159,7 @@ class InverseSymbol:
     def _get(self, a: float, b: float, lap: bool) -> np.ndarray:
         d = self._kept.get((a, b, lap))
         if d is None:
-            d = 1.0 / (1.0 + a * self.lam + b * self.lam * self.lam)
-            if lap:
-                d = -self.lam * d
+            d = _resolvent_symbol(self.lam, a, b, lap)
             self._kept[(a, b, lap)] = d
             if len(self._kept) > self.keep:
                 self._kept.popitem(last=False)

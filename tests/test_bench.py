@@ -51,3 +51,27 @@ def test_the_baseline_tree_comes_from_git_history_or_says_why_not(tmp_path, monk
     monkeypatch.setattr(bench_schemes, "BASELINE", "0000000")
     why = bench_schemes.baseline_tree(tmp_path / "none")
     assert why is not None and "0000000" in why
+
+
+def test_the_baseline_ratio_alternates_the_trees_and_divides_the_fastest_runs(monkeypatch):
+    from bench import bench_schemes
+
+    calls = []
+    new_walls, old_walls = iter([5.0, 4.0, 6.0] * 4), iter([4.5, 5.5, 5.0] * 4)
+
+    def new(sc, method):
+        calls.append("new")
+        return {"status": "ok", "steps": 1, "newton_iterations": 1, "krylov_iterations": 1}, next(new_walls)
+
+    def old(where, method):
+        calls.append("old")
+        return {"wall": next(old_walls), "status": "ok", "steps": 2}
+
+    monkeypatch.setattr(bench_schemes, "baseline_tree", lambda where: None)
+    monkeypatch.setattr(bench_schemes, "_wall", new)
+    monkeypatch.setattr(bench_schemes, "baseline_wall", old)
+    rows = bench_schemes._baseline_rows(None)
+    assert len(rows) == len(bench_schemes.METHODS)
+    assert calls[: 2 * common.REPEAT] == ["new", "old"] * common.REPEAT
+    assert all(r["value"] == 4.0 / 4.5 for r in rows)
+    assert "ratio of the medians 1" in rows[0]["note"]  # 5.0 / 5.0

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.sparse import linalg as spla
 
 from sphch import initial, run, scene as scenes, schemes
 from sphch.methods import get
@@ -27,17 +28,15 @@ SMOOTH = {
 }
 
 
-def _fixed_steps(stepper_cls, method, h, T, **kw):
+def _stepped(stepper_cls, method, steps, **kw):
     sc = scenes.validate(SMOOTH)
     disc = get(method).discretize(sc)
-    fe = FreeEnergy.from_scene(sc)
-    model = schemes.Model(disc, fe, None)
+    model = schemes.Model(disc, FreeEnergy.from_scene(sc), None)
     c = initial.evaluate(sc, disc.points[:, 0], disc.points[:, 1])
-    traj = schemes.Trajectory()
-    stepper = stepper_cls(model, traj, **kw)
+    stepper = stepper_cls(model, schemes.Trajectory(), **kw)
     t = 0.0
     stepper.accepted(t, c)
-    for _ in range(round(T / h)):
+    for h in steps:
         c, _, why = stepper.trial(c, h)
         assert why is None
         t += h
@@ -47,7 +46,7 @@ def _fixed_steps(stepper_cls, method, h, T, **kw):
 
 def _order(stepper_cls, method, expected_h, **kw):
     hs = [expected_h, expected_h / 2, expected_h / 4]
-    cs = [_fixed_steps(stepper_cls, method, h, SMOOTH["time"]["t_end"], **kw) for h in hs]
+    cs = [_stepped(stepper_cls, method, [h] * round(SMOOTH["time"]["t_end"] / h), **kw) for h in hs]
     e1, e2 = np.max(np.abs(cs[0] - cs[1])), np.max(np.abs(cs[1] - cs[2]))
     return math.log2(e1 / e2)
 
@@ -68,6 +67,21 @@ def test_observed_order_at_fixed_steps(method, scheme, kw, order, tol):
     """Self-convergence at steps 1/16, 1/32, 1/64 to t = 2 on a smooth two-mode field."""
     p = _order(scheme, method, 0.0625, **kw)
     assert abs(p - order) <= tol, p
+
+
+@pytest.mark.parametrize("scheme", [ConvexBDF2, ImplicitBDF2], ids=["convex-bdf2", "implicit-bdf2"])
+def test_variable_step_bdf2_is_second_order(scheme):
+    """Steps alternating between 1.2 h and h / 1.2 (step ratios w = 1.44 and 0.69, where the variable-step
+    coefficients differ from the fixed-step ones), self-convergence as h halves: order 2 +- 0.15."""
+    ratio, pairs = 1.2, 8
+    h = SMOOTH["time"]["t_end"] / (pairs * (ratio + 1 / ratio))
+
+    def run_at(k):
+        return _stepped(scheme, "spectral", [h / k * f for _ in range(pairs * k) for f in (ratio, 1 / ratio)], **CONVEX)
+
+    c1, c2, c4 = run_at(1), run_at(2), run_at(4)
+    p = math.log2(np.max(np.abs(c1 - c2)) / np.max(np.abs(c2 - c4)))
+    assert abs(p - 2.0) <= 0.15, p
 
 
 def _paper(**over):
@@ -190,6 +204,30 @@ def test_the_jacobians_factorisation_solves_a_newton_update_the_resolvent_cannot
     assert error(None) == (pytest.approx(0.1, rel=0.5), 0)
     err, factorisations = error(newton.Factorisation())
     assert factorisations == 1 and err < 1e-10
+
+
+@pytest.mark.parametrize("spread", [0.5, 0.05])
+def test_gmres_on_a_preconditioned_system_takes_scipys_iterations_and_reaches_its_tolerance(spread):
+    """``newton._gmres_preconditioned`` against a dense solve and scipy's GMRES without ``M`` on the same
+    nonsymmetric system: a spectrum within [0.5, 1] (few iterations, as Newton's systems) and one
+    down to 0.05 (more than ``KRYLOV_RESTART`` iterations, so a restart): the residual is within the
+    tolerance, and the iterations are scipy's (an Arnoldi residual that were wrong would stop early or late)."""
+    rng = np.random.default_rng(11)
+    n = 400
+    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    A = Q @ np.diag(np.geomspace(spread, 1.0, n)) @ Q.T + 0.05 * rng.normal(size=(n, n)) / math.sqrt(n)
+    b = rng.normal(size=n)
+    rtol = 1e-6
+    counts = schemes.Trajectory()
+    x, converged = newton._gmres_preconditioned(lambda v: A @ v, b, rtol, counts, cycles=20)
+    assert converged
+    assert np.linalg.norm(A @ x - b) <= 1.01 * rtol * np.linalg.norm(b)
+    assert np.abs(x - np.linalg.solve(A, b)).max() <= 1e-3 * np.abs(x).max()
+    ticks = []
+    spla.gmres(A, b, rtol=rtol, atol=0.0, restart=newton.KRYLOV_RESTART, maxiter=20,
+               callback=ticks.append, callback_type="pr_norm")
+    assert counts.krylov == len(ticks)
+    assert (counts.krylov > newton.KRYLOV_RESTART) == (spread < 0.1)
 
 
 def test_the_preconditioners_s_between_the_interfaces_and_the_bulk_saves_gmres_iterations():

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ..discretization import with_mass
@@ -58,15 +59,29 @@ NEWTON_FRACTION = 0.1  # the nonlinear solve stops at this fraction of the allow
 RATIO_MAX = 1.5
 
 
-def _lagrange(t, ts, cs):
-    out = 0.0
-    for i, (ti, ci) in enumerate(zip(ts, cs)):
+def _lagrange_weights(t, ts) -> list[float]:
+    """The weights of the Lagrange polynomial through the times ``ts``, evaluated at t."""
+    weights = []
+    for i, ti in enumerate(ts):
         li = 1.0
         for j, tj in enumerate(ts):
             if j != i:
                 li *= (t - tj) / (ti - tj)
-        out = out + li * ci
-    return out
+        weights.append(li)
+    return weights
+
+
+@numba.njit(cache=True)
+def _extrapolations(c0, c1, c2, w, l0, l1, l2):
+    """A BDF2 step's c* = (1 + w) c^n - w c^{n-1}, its history term (1 + w) c^n - w^2/(1 + w) c^{n-1},
+    and the quadratic predictor l0 c^{n-2} + l1 c^{n-1} + l2 c^n, in one pass over the nodes."""
+    star, base, pred = np.empty_like(c0), np.empty_like(c0), np.empty_like(c0)
+    lag = w * w / (1.0 + w)
+    for i in range(c0.size):
+        star[i] = (1.0 + w) * c0[i] - w * c1[i]
+        base[i] = (1.0 + w) * c0[i] - lag * c1[i]
+        pred[i] = l0 * c2[i] + l1 * c1[i] + l2 * c0[i]
+    return star, base, pred
 
 
 class ConvexEuler:
@@ -79,6 +94,7 @@ class ConvexEuler:
         self._rate0 = None
         self._contraction = 1.0  # of the last Newton solve: lets the next one stop after one update
         self._lu = newton.Factorisation() if model.disc.matrices is not None else None
+        self._floor_at = (None, 0.0)
 
     # -- shared pieces ------------------------------------------------------
     def _solve(self, alpha, base, explicit, h, kappa_h, guess, theta, star):
@@ -96,7 +112,7 @@ class ConvexEuler:
     def _filter_S(self, c, theta) -> float:
         """S of the filter (alpha - h J_I)^-1: min D(c), not below 0. The defects sit where the field
         moves, in the interfaces, where D is smallest; a larger S damps them too much."""
-        return ladder_up(max(float(np.min(self.split.curvature(c, theta))), 0.0))
+        return ladder_up(max(float(self.split.curvature(c, theta).min()), 0.0))
 
     def _filtered(self, d, alpha, h, kappa_h, S):
         self.traj.solves += 1
@@ -118,13 +134,14 @@ class ConvexEuler:
         S = self._filter_S(new, theta)
         le = self._filtered(d_own, alpha, h, kappa_h, S)
         change = self._change(new, c)
-        e_own, e_split = float(np.max(np.abs(le))) / change, 0.0
-        if self.splits:
-            le_split = self._filtered(d_split, alpha, h, kappa_h, S)
-            e_split = float(np.max(np.abs(le_split))) / change
-            le = le + (1.0 - theta) * le_split
+        e_own, e_split = float(np.abs(le).max()) / change, 0.0
+        if not self.splits:
+            self.error_model = (h, e_own, e_split, order)
+            return e_own
+        le_split = self._filtered(d_split, alpha, h, kappa_h, S)
+        e_split = float(np.abs(le_split).max()) / change
         self.error_model = (h, e_own, e_split, order)
-        return float(np.max(np.abs(le))) / change
+        return float(np.abs(le + (1.0 - theta) * le_split).max()) / change
 
     splits = True  # theta < 1 at some steps: the splitting defect is part of the error
 
@@ -157,10 +174,14 @@ class ConvexEuler:
         - round-off: le comes from divided differences of c, whose round-off is a few eps max|c|
           however small the change.
         """
-        return max(float(np.max(np.abs(new - c))), self._floor(c))
+        return max(float(np.abs(new - c).max()), self._floor(c))
 
     def _floor(self, c) -> float:
-        return max(ROUNDOFF * float(np.max(np.abs(c))) / self.tol, CHANGE_FLOOR * relative_scale(c))
+        """The floor of ``_change`` at c^n; kept for the state it was taken at, which the solve, the
+        estimate and every retried trial of a step ask for."""
+        if self._floor_at[0] is not c:
+            self._floor_at = (c, max(ROUNDOFF * float(np.max(np.abs(c))) / self.tol, CHANGE_FLOOR * relative_scale(c)))
+        return self._floor_at[1]
 
     # -- the first-order step ----------------------------------------------
     def euler(self, c, h):
@@ -210,18 +231,16 @@ class ConvexBDF2(ConvexEuler):
         h1, h2 = t0 - t1, t1 - t2
         w = h / h1
         alpha = (1 + 2 * w) / (1 + w)
-        star = (1 + w) * c0 - w * c1
-        base = (1 + w) * c0 - (w * w / (1 + w)) * c1
+        star, base, pred = _extrapolations(c0, c1, c2, w, *_lagrange_weights(t0 + h, (t2, t1, t0)))
         kappa_h = kappa + self.A * h
         explicit = self.split.explicit(star)
         if self.A:
             explicit = explicit + self.A * h * disc.lap_c(c0)
         theta = self._theta(h, h1)
-        pred = _lagrange(t0 + h, (t2, t1, t0), (c2, c1, c0))
         guess = pred if self.model.inadmissible(pred) is None else star
         new = self._solve(alpha, base, explicit, h, kappa_h, guess, theta, star)
-        c3 = 6.0 * (new - pred) / (h * (h + h1) * (h + h1 + h2))
-        d = (h ** 3 / 6.0) * ((1 + w) / w) * c3
+        # tau's (h^3/6)((1 + w)/w) c''' with c''' = 6 (c^{n+1} - pred) / (h (h + h1)(h + h1 + h2))
+        d = (h ** 3 * (1 + w) / w / (h * (h + h1) * (h + h1 + h2))) * (new - pred)
         if self.A:
             d = d - self.A * h * h * M * disc.lap_mu(disc.lap_c(new - c0))
         err = self._estimate(d, self._splitting_defect(h, star, new), theta, alpha, h, kappa_h, new, c0, 2)

@@ -78,7 +78,7 @@ class Model:
 
     def inadmissible(self, c) -> str | None:
         """Why c cannot be continued from, or None. Comparisons are written so NaN fails them."""
-        lo, hi = float(np.min(c)), float(np.max(c))
+        lo, hi = float(c.min()), float(c.max())
         if self.fe.singular:
             if not (lo > 0.0 and hi < 1.0):
                 return f"c left (0, 1) (min {lo:.6g}, max {hi:.6g}); the log potential is singular there"
@@ -119,4 +119,4 @@ def record(traj: Trajectory, model: Model, t: float, c) -> None:
 def relative_scale(c) -> float:
     """max|c - mean c|: errors are measured against the field's own variation, so that a small
     perturbation growing out of the linear instability is followed as closely as a separated field."""
-    return max(float(np.max(np.abs(c - np.mean(c)))), 1e-12)
+    return max(float(np.abs(c - c.mean()).max()), 1e-12)

@@ -38,8 +38,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy import sparse
+from scipy.linalg import get_blas_funcs
 from scipy.sparse import linalg as spla
 
 from ..discretization import with_mass
@@ -59,6 +61,9 @@ FORCING = 0.1
 # asked for this fraction of the tolerance; beyond it, also on J's own residual (``jacobian_solve``)
 UNCHECKED = 0.5
 KRYLOV_RESTART = 40
+# a Gram-Schmidt pass that leaves less than this share of the vector's norm is repeated (PETSc's GMRES
+# never repeats it by default; a pass that keeps a tenth of the norm loses at most ten units of round-off)
+REORTHOGONALISE = 0.1
 KRYLOV_CYCLES = 5
 MAX_NEWTON = 12
 # GMRES iterations a stale factorisation of the Jacobian may take before it is made anew
@@ -114,7 +119,7 @@ def _first_rtol(D, s_cap) -> float:
     phase whose D exceeds the cap, GMRES sees the update's error shrunk by cap / D, so it is asked
     for that much more, down to ``KRYLOV_RTOL``: at 0.1 there, the kT = 0.1 quench's Newton turned
     to the factorisation hundreds of times."""
-    d_max = float(np.max(D))
+    d_max = float(D.max())
     return KRYLOV_RTOL_FIRST if d_max <= s_cap else max(KRYLOV_RTOL, KRYLOV_RTOL_FIRST * s_cap / d_max)
 
 
@@ -132,13 +137,12 @@ def _preconditioner(D, s_cap):
     term no longer competes with D at any resolved wavenumber. Where max D <= 0 (the whole field
     inside the spinodal, early in a quench) S = 0.
     """
-    d_max = float(np.max(D))
+    d_max = float(D.max())
     if d_max <= 0:
         return 0.0, None
-    d_min = max(abs(float(np.min(D))), d_max / SPREAD_MAX)
+    d_min = max(abs(float(D.min())), d_max / SPREAD_MAX)
     S = min(ladder_up(math.sqrt(d_min * d_max)), s_cap)
-    lam = np.maximum(D, S) / S
-    return S, (None if float(np.max(lam)) == 1.0 else lam)
+    return S, (None if d_max <= S else np.maximum(D, S) / S)
 
 
 # ln of the smallest factor by which one iteration may shrink a node's distance to 0 or 1 (a trust
@@ -163,25 +167,53 @@ def _update(c, delta, W, singular: bool) -> tuple[np.ndarray, float]:
     round-off: the iterate is clipped to the doubles strictly inside)."""
     if not singular:
         return c + delta, 0.0
-    down = delta < 0
-    d = np.where(down, c, 1.0 - c)
-    x = -np.abs(delta) / d
-    d_new = np.where(x >= -0.5, d * (1.0 + x), 0.5 * d * np.exp(np.maximum(x + 0.5, LOG_SHRINK_MIN)))
-    new = np.where(down, d_new, 1.0 - d_new)
-    g = new * (1.0 - new)
-    excess = float(W @ (new - c))
-    q = excess / float(W @ g)
+    new, bent, q = _log_update(c, delta, W)
     if not abs(q) < 0.5:  # c (1 - q (1 - c)) and its mirror stay inside (0, 1) for |q| < 1
         raise NewtonFailure(f"the update's mass cannot be restored inside (0, 1) (shift {q:.3g})")
-    # 1 - c cannot fall below the spacing of doubles below 1, or c rounds to 1
-    new = np.clip(new - q * g, TINY, ONE_BELOW)
-    return new, float(np.max(np.abs(new - c - delta)))
+    return new, bent
+
+
+@numba.njit(cache=True)
+def _log_update(c, delta, W):
+    """``_update``'s map for the log potential in two passes over the nodes: the new iterate, its largest
+    distance from c + delta, and the mass shift q (the iterate is only meaningful for |q| < 0.5)."""
+    new = np.empty_like(c)
+    excess, weight = 0.0, 0.0
+    for i in range(c.size):
+        down = delta[i] < 0.0
+        d = c[i] if down else 1.0 - c[i]
+        x = -abs(delta[i]) / d
+        d_new = d * (1.0 + x) if x >= -0.5 else 0.5 * d * math.exp(max(x + 0.5, LOG_SHRINK_MIN))
+        new[i] = d_new if down else 1.0 - d_new
+        excess += W[i] * (new[i] - c[i])
+        weight += W[i] * new[i] * (1.0 - new[i])
+    q = excess / weight
+    bent = 0.0
+    if abs(q) < 0.5:
+        for i in range(c.size):
+            # 1 - c cannot fall below the spacing of doubles below 1, or c rounds to 1
+            new[i] = min(max(new[i] - q * new[i] * (1.0 - new[i]), TINY), ONE_BELOW)
+            bent = max(bent, abs(new[i] - c[i] - delta[i]))
+    return new, bent, q
+
+
+@numba.njit(cache=True)
+def _measures(new, c, origin, D, cap):
+    """In one pass: the largest update in mu's units, max |new - c| max(D, cap) / cap, and in c,
+    max |new - c|; the step's change so far, max |new - origin|; and max |new|."""
+    size, size_c, change, top = 0.0, 0.0, 0.0, 0.0
+    for i in range(c.size):
+        step = abs(new[i] - c[i])
+        size = max(size, step * max(D[i], cap) / cap)
+        size_c = max(size_c, step)
+        change = max(change, abs(new[i] - origin[i]))
+        top = max(top, abs(new[i]))
+    return size, size_c, change, top
 
 
 def _gmres(jac, rhs, prec, rtol, counts, iterations: int = KRYLOV_RESTART * KRYLOV_CYCLES
            ) -> tuple[np.ndarray, bool]:
-    """GMRES (scipy) on J x = rhs with the preconditioner ``prec`` (None: ``jac`` and ``rhs`` are
-    preconditioned already): x, and whether it reached ``rtol``.
+    """GMRES (scipy) on J x = rhs with the preconditioner ``prec``: x, and whether it reached ``rtol``.
 
     Left-preconditioned (scipy's ``M``), so the iteration stops on the preconditioned residual P^-1 r,
     which approximates the update's error, as well as on r; stopping on r alone (right preconditioning)
@@ -194,7 +226,7 @@ def _gmres(jac, rhs, prec, rtol, counts, iterations: int = KRYLOV_RESTART * KRYL
 
     restart = min(KRYLOV_RESTART, iterations)
     x, info = spla.gmres(spla.LinearOperator((n, n), matvec=jac, dtype=float), rhs,
-                         M=None if prec is None else spla.LinearOperator((n, n), matvec=prec, dtype=float),
+                         M=spla.LinearOperator((n, n), matvec=prec, dtype=float),
                          rtol=rtol, atol=0.0, restart=restart, maxiter=max(iterations // restart, 1),
                          callback=tick, callback_type="pr_norm")
     counts.krylov += iters[0]
@@ -203,13 +235,76 @@ def _gmres(jac, rhs, prec, rtol, counts, iterations: int = KRYLOV_RESTART * KRYL
     return x, info == 0
 
 
+def _gmres_preconditioned(op, rhs, rtol, counts, cycles: int = KRYLOV_CYCLES) -> tuple[np.ndarray, bool]:
+    """GMRES(``KRYLOV_RESTART``) on A x = rhs for a system that is preconditioned already (``op`` = A =
+    Lambda^-1 P^-1 J): x, and whether the residual reached ``rtol`` |rhs| within ``cycles`` cycles.
+
+    The iterations scipy's GMRES takes with no ``M``, at a fraction of its cost where a solve takes a
+    few iterations of a cheap operator: scipy evaluates the true residual b - A x after every cycle,
+    one more operator evaluation than the iterations (a fifth of them on the paper's scene), and it
+    updates the Givens rotations and the Gram-Schmidt sums element by element. Here the Arnoldi
+    residual, exact in exact arithmetic, decides, and the true one is formed only to restart; the
+    basis is orthogonalised by classical Gram-Schmidt (two matrix products), applied a second time
+    where the first cancelled nearly all of the vector (``REORTHOGONALISE``; Kahan's "twice is enough")."""
+    beta0 = float(np.linalg.norm(rhs))
+    x = np.zeros_like(rhs)
+    if beta0 == 0.0:
+        return x, True
+    # w -= basis^T h in place (numpy's would make a temporary of w's size)
+    subtract = get_blas_funcs("gemv", (rhs,))
+    goal, r, beta = rtol * beta0, rhs, beta0
+    V = np.empty((KRYLOV_RESTART + 1, rhs.size))
+    R = np.zeros((KRYLOV_RESTART, KRYLOV_RESTART))
+    for cycle in range(cycles):
+        np.multiply(r, 1.0 / beta, out=V[0])
+        g, rotations = [beta], []
+        for j in range(KRYLOV_RESTART):
+            w = op(V[j])
+            counts.krylov += 1
+            basis = V[: j + 1]
+            size = math.sqrt(w @ w)
+            h = basis @ w
+            subtract(-1.0, basis.T, h, beta=1.0, y=w, overwrite_y=True)
+            norm_w = math.sqrt(max(size * size - float(h @ h), 0.0))  # Pythagoras, while little cancels
+            if not norm_w >= REORTHOGONALISE * size:  # most of w cancelled: a second pass, and its norm
+                again = basis @ w
+                subtract(-1.0, basis.T, again, beta=1.0, y=w, overwrite_y=True)
+                h += again
+                norm_w = math.sqrt(w @ w)
+            if not math.isfinite(norm_w):
+                raise NewtonFailure("Krylov solution not finite")
+            column = h.tolist()
+            for k, (cs, sn) in enumerate(rotations):
+                column[k], column[k + 1] = cs * column[k] + sn * column[k + 1], cs * column[k + 1] - sn * column[k]
+            rho = math.hypot(column[j], norm_w)
+            if rho == 0.0:  # A is singular on the Krylov space: x is the best it holds
+                break
+            cs, sn = column[j] / rho, norm_w / rho
+            rotations.append((cs, sn))
+            column[j] = rho
+            R[: j + 1, j] = column
+            g[j], residual = cs * g[j], -sn * g[j]
+            g.append(residual)
+            if abs(residual) <= goal or norm_w == 0.0:
+                break
+            np.multiply(w, 1.0 / norm_w, out=V[j + 1])
+        k = len(rotations)
+        x += np.linalg.solve(R[:k, :k], g[:k]) @ V[:k]  # R is upper triangular and small
+        if abs(g[k]) <= goal:
+            return x, True
+        if cycle < cycles - 1:
+            r = rhs - op(x)
+            beta = float(np.linalg.norm(r))
+    return x, False
+
+
 def _gmres_checked(jac, pjac, prec, rhs, rtol, counts) -> tuple[np.ndarray, bool]:
     """GMRES on P^-1 J x = P^-1 rhs with ``pjac`` = P^-1 J evaluated as one operator, stopped as scipy's
     left-preconditioned GMRES on (``jac``, ``prec``) stops: on the preconditioned residual, then, after each
     cycle, on the residual of J itself, restarting with a tighter inner tolerance while that is above
     ``rtol`` (the same iterations as scipy's, fewer operator evaluations)."""
     goal = rtol * float(np.linalg.norm(rhs))
-    x, converged = _gmres(pjac, prec(rhs), None, rtol, counts, KRYLOV_RESTART)
+    x, converged = _gmres_preconditioned(pjac, prec(rhs), rtol, counts, cycles=1)
     factor = 1.0
     for _ in range(KRYLOV_CYCLES - 1):
         r = rhs - jac(x)
@@ -218,7 +313,7 @@ def _gmres_checked(jac, pjac, prec, rhs, rtol, counts) -> tuple[np.ndarray, bool
             return x, True
         # scipy's rule: an inner pass that left r above its goal is asked for a quarter as much again
         factor = 0.25 * factor if converged else min(1.0, 1.5 * factor)
-        dx, converged = _gmres(pjac, prec(r), None, min(factor, goal / size), counts, KRYLOV_RESTART)
+        dx, converged = _gmres_preconditioned(pjac, prec(r), min(factor, goal / size), counts, cycles=1)
         x = x + dx
     return x, float(np.linalg.norm(rhs - jac(x))) <= goal
 
@@ -262,13 +357,20 @@ def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, l
         counts.solves += 1
         return scale * implicit_inverse(disc, r, h, M, S, kh, a, approximate=True)
 
-    DS, of_lap, hM = D - S, disc.resolvent_of_laplacian, h * M
+    if not disc.exact_resolvent:
+        def composed(v):
+            return prec(jac(v))
+
+        return jac, prec, composed
+    of_lap, hM = disc.resolvent_of_laplacian, h * M
+    a_S, b_S, weight = hM * S / a, hM * kh / a, (hM / a) * (D - S)
 
     def pjac(v):
         counts.solves += 1
-        return scale * (v - of_lap(hM * S / a, hM * kh / a, (hM / a) * (DS * v)))
+        out = v - of_lap(a_S, b_S, weight * v)
+        return out if lam is None else out * scale
 
-    return jac, prec, (pjac if disc.exact_resolvent else None)
+    return jac, prec, pjac
 
 
 def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: float,
@@ -300,12 +402,10 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     else:
         cap = s_cap(model)
         jac, prec, pjac = operators(model, a, h, kh, D, counts, *_preconditioner(D, cap))
-        if pjac is None:
-            x, converged = _gmres(jac, rhs, prec, rtol, counts)
-        elif float(np.max(D)) > LU_BULK * cap:
+        if float(D.max()) > LU_BULK * cap:
             x, converged = _gmres_checked(jac, pjac, prec, rhs, rtol, counts)
         else:
-            x, converged = _gmres(pjac, prec(rhs), None, UNCHECKED * rtol, counts)
+            x, converged = _gmres_preconditioned(pjac, prec(rhs), UNCHECKED * rtol, counts)
     if converged or lu is None:
         return x
     jac = jac or operators(model, a, h, kh, D, counts)[0]
@@ -356,8 +456,7 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
         counts.newton += 1
         delta = with_mass(delta, W, 0.0)
         updated, bent = _update(c, delta, W, split.model.fe.singular)
-        step = np.abs(updated - c)
-        size, size_c = float(np.max(step * (np.maximum(D, cap) / cap))), float(np.max(step))
+        size, size_c, change, top = _measures(updated, c, origin, D, cap)
         c = updated
         if previous is not None:
             rho, rho_c = size / previous, size_c / previous_c
@@ -367,7 +466,7 @@ def solve(system: System, guess: np.ndarray, origin: np.ndarray, fraction: float
                                       and system.lu is not None)
         previous, previous_c = size, size_c
         # no iterate is closer to the solution than a few units in the last place of c
-        stop = max(fraction * max(float(np.max(np.abs(c - origin))), floor), ROUNDOFF * float(np.max(np.abs(c))))
+        stop = max(fraction * max(change, floor), ROUNDOFF * top)
         # an update the log map bent by more than the error allowed was not Newton's in c: the
         # contraction says nothing about it, the next iteration measures it
         if bent <= stop and (size <= stop or (rho < 1.0 and rho * size <= (1.0 - rho) * stop)):

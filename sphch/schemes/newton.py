@@ -13,7 +13,8 @@ update scaled where D exceeds S (``_preconditioner``),
 
     P^-1 r = Lambda^-1 solve(h M S / alpha, h M kappa_h / alpha, r / alpha),
 
-preconditions GMRES (scipy) (docs/schemes.md says how it was chosen and where it is weak).
+preconditions GMRES: this module's own on the preconditioned system, scipy's where a sparse LU of the
+Jacobian preconditions it (docs/schemes.md says how it was chosen and where it is weak).
 
 For the log potential each node's update delta is applied in its distance d to the boundary
 it moves towards (``_update``): d + delta while that keeps half of d, Newton's step in ln d
@@ -345,8 +346,8 @@ def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, l
         prec J v = Lambda^-1 [v - P^-1 h M Lmu ((D - S) v)],
 
     one resolvent of a Laplacian (``Discretization.resolvent_of_laplacian``: one transform pair where the
-    method diagonalises both), where J and then prec cost three Laplacians and one resolvent (None
-    otherwise)."""
+    method diagonalises both), where J and then prec cost three Laplacians and one resolvent; elsewhere
+    prec(jac(v)) as written."""
     disc, M = model.disc, model.fe.M
     scale = 1.0 if lam is None else 1.0 / lam
 
@@ -388,8 +389,9 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     unsolved). The resolvent comes first because a factorisation costs ten and more of its GMRES
     solves where those converge (docs/schemes.md has the numbers).
 
-    Where the resolvent inverts its operator exactly, GMRES runs on the preconditioned system itself
-    (``operators``) and stops on its residual, Lambda^-1 P^-1 r, asked for ``UNCHECKED`` of ``rtol``;
+    GMRES runs on the preconditioned system itself (``operators``: one operator where the resolvent
+    inverts its own operator exactly, prec after J elsewhere) and stops on its residual, Lambda^-1 P^-1 r,
+    asked for ``UNCHECKED`` of ``rtol``;
     except where a bulk phase's D exceeds ``LU_BULK`` x the cap: there the scaling hides the bulk's rows,
     and the residual of J is held to ``rtol`` too, as scipy's left-preconditioned GMRES does
     (``_gmres_checked``)."""

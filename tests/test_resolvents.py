@@ -13,9 +13,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from sphch import scene as scenes
+from sphch import scene as scenes, schemes
 from sphch.methods import get
 from sphch.schemes import newton
+from sphch.thermo import FreeEnergy
 
 PERIODIC = {"domain": {"size": [12, 10], "spacing": 1.0, "boundary": "periodic"}, "time": {"t_end": 1.0}}
 FREE = {"domain": {"size": [12, 10], "spacing": 1.0, "boundary": "free"}, "time": {"t_end": 1.0}}
@@ -53,3 +54,30 @@ def test_newtons_preconditioned_operator_is_the_preconditioner_applied_to_the_ja
         return
     want = prec(jac(v))
     assert np.abs(pjac(v) - want).max() <= 1e-9 * np.abs(want).max()
+
+
+@pytest.mark.parametrize("method, raw", [("sph", {**PERIODIC, "sph": {"disorder": 0.05}}), ("fem", FREE)],
+                         ids=["sph-disordered", "fem-free"])
+def test_newtons_update_where_the_resolvent_only_preconditions_is_the_dense_solve(method, raw):
+    """Where the resolvent is a preconditioner only, GMRES runs on prec(J v) and stops on its residual
+    alone below 4 S_cap (``newton.jacobian_solve``): its update is the dense solve of J x = rhs to within the
+    tolerance (measured 0.27 and 0.33 of it), in no more iterations than scipy's GMRES on J with the same
+    preconditioner, which also holds J's own residual to it (measured 3 against 4 and 2 against 4)."""
+    sc = scenes.validate(raw)
+    disc = get(method).discretize(sc)
+    assert not disc.exact_resolvent
+    model = schemes.Model(disc, FreeEnergy.from_scene(sc), None)
+    rng = np.random.default_rng(7)
+    D, rhs = rng.uniform(-1.2, 21.0, disc.n), rng.standard_normal(disc.n)
+    a, h, kh, rtol = 1.5, 0.7, 2.0, 0.1
+    jac = newton.operators(model, a, h, kh, D, schemes.Trajectory())[0]
+    J = np.column_stack([jac(e) for e in np.eye(disc.n)])
+    exact = np.linalg.solve(J, rhs)
+    traj = schemes.Trajectory()
+    x = newton.jacobian_solve(model, a, h, kh, D, rhs, traj, rtol)
+    assert np.abs(x - exact).max() <= rtol * np.abs(exact).max()
+    scipys = schemes.Trajectory()
+    S, lam = newton._preconditioner(D, newton.s_cap(model))
+    _, prec, _ = newton.operators(model, a, h, kh, D, scipys, S, lam)
+    newton._gmres(jac, rhs, prec, rtol, scipys)
+    assert 0 < traj.krylov <= scipys.krylov

@@ -17,7 +17,7 @@ from sphch.schemes import newton
 from sphch.schemes.convex import ConvexBDF2, ConvexEuler, ImplicitBDF2
 from sphch.schemes.model import implicit_inverse
 from sphch.schemes.stabilised import BDF2Stepper, EulerStepper
-from sphch.thermo import FreeEnergy
+from sphch.thermo import FreeEnergy, WallLaw
 
 SCENES = Path(__file__).resolve().parent.parent / "studies" / "scenes"
 SMOOTH = {
@@ -286,16 +286,12 @@ def _fine(model, c, t0, h, stepper=ConvexBDF2, substeps=256):
     return ref
 
 
-@pytest.mark.parametrize("stepper", [ConvexBDF2, ImplicitBDF2], ids=["convex-splitting", "implicit"])
-@pytest.mark.parametrize("kT, targets", [(0.21, (20.0, 45.0, 55.0)), (0.1, (15.0, 25.0, 40.0))])
-def test_error_estimate_effectivity(kT, targets, stepper):
-    """Estimated / actual local error of accepted BDF2 steps, the actual one against a step of 256
-    substeps of the same scheme from the same state: inside [1/3, 3] before, at and after separation."""
-    sc = _paper(**{"free_energy.kT": kT, "time.tolerance": 1e-2,
-                   "time.douglas_dupont": 0.0, "time.t_end": targets[-1] + 1, "time.outputs": [targets[-1] + 1]})
+def _effectivities(sc, stepper, targets) -> list[float]:
+    """Estimated / actual local error of the first accepted BDF2 step at or after each target time, the
+    actual one against a step of 256 substeps of the same scheme from the same state."""
     disc = get("fd").discretize(sc)
     fe = FreeEnergy.from_scene(sc)
-    model = schemes.Model(disc, fe, None)
+    model = schemes.Model(disc, fe, WallLaw.from_scene(sc, fe))
     c0 = initial.evaluate(sc, disc.points[:, 0], disc.points[:, 1])
     todo, found = list(targets), []
 
@@ -310,9 +306,33 @@ def test_error_estimate_effectivity(kT, targets, stepper):
             return new, err, why
 
     traj = schemes.Trajectory()
-    schemes.control.adaptive(model, Probe(model, traj, 1e-2, 0.0), traj, c0, [0.0, targets[-1] + 1],
+    schemes.control.adaptive(model, Probe(model, traj, 1e-2, 0.0), traj, c0, [0.0, 2 * targets[-1]],
                              dt0=0.01, tolerance=1e-2, round_nearest=True)
     assert len(found) == len(targets)
+    return found
+
+
+@pytest.mark.parametrize("stepper", [ConvexBDF2, ImplicitBDF2], ids=["convex-splitting", "implicit"])
+@pytest.mark.parametrize("kT, targets", [(0.21, (20.0, 45.0, 55.0)), (0.1, (15.0, 25.0, 40.0))])
+def test_error_estimate_effectivity(kT, targets, stepper):
+    """Estimated / actual local error of accepted BDF2 steps (``_effectivities``) on the paper's scene and
+    the kT = 0.1 quench: inside [1/3, 3] before, at and after separation."""
+    sc = _paper(**{"free_energy.kT": kT, "time.tolerance": 1e-2,
+                   "time.douglas_dupont": 0.0, "time.t_end": 2 * targets[-1], "time.outputs": [2 * targets[-1]]})
+    found = _effectivities(sc, stepper, targets)
+    assert all(1 / 3 <= e <= 3 for e in found), found
+
+
+@pytest.mark.parametrize("stepper", [ConvexBDF2, ImplicitBDF2], ids=["convex-splitting", "implicit"])
+def test_error_estimate_effectivity_on_the_droplet_box(stepper):
+    """The seed's droplet box (0.99 in 0.01 on a wall, 60 degrees) in a 24 x 12 wall box: the estimate
+    inside [1/3, 3] while the box's corners round off and the droplet spreads (t = 0.1 to 50)."""
+    targets = (0.1, 1.0, 10.0, 50.0)
+    sc = scenes.load(SCENES / "paper_droplet.toml", {
+        "domain.size": [24, 12], "initial.lower": [7.0, 0.0], "initial.upper": [17.0, 6.0],
+        "wall.contact_angle": 60.0, "time.tolerance": 1e-2, "time.douglas_dupont": 0.0,
+        "time.t_end": 2 * targets[-1], "time.outputs": [2 * targets[-1]]})
+    found = _effectivities(sc, stepper, targets)
     assert all(1 / 3 <= e <= 3 for e in found), found
 
 

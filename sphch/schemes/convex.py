@@ -134,14 +134,14 @@ class ConvexEuler:
         S = self._filter_S(new, theta)
         le = self._filtered(d_own, alpha, h, kappa_h, S)
         change = self._change(new, c)
-        e_own, e_split = float(np.abs(le).max()) / change, 0.0
-        if not self.splits:
-            self.error_model = (h, e_own, e_split, order)
-            return e_own
-        le_split = self._filtered(d_split, alpha, h, kappa_h, S)
-        e_split = float(np.abs(le_split).max()) / change
+        e_own = float(np.abs(le).max()) / change
+        e_split, err = 0.0, e_own
+        if self.splits:
+            le_split = self._filtered(d_split, alpha, h, kappa_h, S)
+            e_split = float(np.abs(le_split).max()) / change
+            err = float(np.abs(le + (1.0 - theta) * le_split).max()) / change
         self.error_model = (h, e_own, e_split, order)
-        return float(np.abs(le + (1.0 - theta) * le_split).max()) / change
+        return err
 
     splits = True  # theta < 1 at some steps: the splitting defect is part of the error
 

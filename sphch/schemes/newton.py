@@ -300,10 +300,10 @@ def _gmres_preconditioned(op, rhs, rtol, counts, cycles: int = KRYLOV_CYCLES) ->
 
 
 def _gmres_checked(jac, pjac, prec, rhs, rtol, counts) -> tuple[np.ndarray, bool]:
-    """GMRES on P^-1 J x = P^-1 rhs with ``pjac`` = P^-1 J evaluated as one operator, stopped as scipy's
-    left-preconditioned GMRES on (``jac``, ``prec``) stops: on the preconditioned residual, then, after each
-    cycle, on the residual of J itself, restarting with a tighter inner tolerance while that is above
-    ``rtol`` (the same iterations as scipy's, fewer operator evaluations)."""
+    """GMRES on P^-1 J x = P^-1 rhs with ``pjac`` = P^-1 J (``operators``: one operator where the resolvent
+    is exact), stopped as scipy's left-preconditioned GMRES on (``jac``, ``prec``) stops: on the
+    preconditioned residual, then, after each cycle, on the residual of J itself, restarting with a tighter
+    inner tolerance while that is above ``rtol`` (the same iterations as scipy's)."""
     goal = rtol * float(np.linalg.norm(rhs))
     x, converged = _gmres_preconditioned(pjac, prec(rhs), rtol, counts, cycles=1)
     factor = 1.0

@@ -25,8 +25,9 @@ $(STAMP): pyproject.toml
 study: $(STAMP)
 	$(BIN)/sphch study-all --out $(REPORTS) $(STUDY_FLAGS)
 
-# The large tier (--tier large): big boxes and seed ensembles, hours of CPU; give it a cluster with
-# STUDY_FLAGS="--scheduler tcp://host:8786". Its pages go to $(REPORTS)/large, with their own store.
+# The large tier (--tier large): big boxes, the deepest quenches, the tightest tolerances and the finest
+# spacings, hours of CPU; give it a cluster with STUDY_FLAGS="--scheduler tcp://host:8786". Its pages go
+# to $(REPORTS)/large, with their own store.
 study-full: $(STAMP)
 	$(BIN)/sphch study-all --tier large --out $(REPORTS)/large $(STUDY_FLAGS)
 

@@ -31,8 +31,8 @@ REDUCE = {"max": max, "min": min, "mean": lambda v: sum(v) / len(v)}
 
 
 def applies(gate: Gate, tier: str) -> bool:
-    """Whether the gate applies to a study of this tier ('reduced', 'full', 'large'; 'both' is every tier)."""
-    return gate.mode in ("both", tier)
+    """Whether the gate applies to a study of this tier ('reduced', 'full' or 'large')."""
+    return tier in gate.mode
 
 
 def evaluate(gates, quantities: pd.DataFrame, tier: str) -> list[dict]:

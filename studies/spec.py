@@ -102,6 +102,27 @@ def _both(*checks):
     return check
 
 
+VARIANTS = ("reduced", "large")  # the sections applied on top of the full spec, one per tier
+TIERS = ("reduced", "full", "large")
+
+
+def _tier_list(v):
+    ok = v and len(set(v)) == len(v) and all(isinstance(t, str) and t in TIERS for t in v)
+    return None if ok else f"a non-empty list of distinct tiers among {', '.join(TIERS)}"
+
+
+def _mode(v):
+    return one_of(*TIERS, "both")(v) if isinstance(v, str) else _tier_list(v)
+
+
+def gate_tiers(mode) -> tuple[str, ...]:
+    """The tiers a gate's ``mode`` names ('both' is every tier)."""
+    return TIERS if mode == "both" else (mode,) if isinstance(mode, str) else tuple(mode)
+
+
+TOP = {"study", "runs", "gates", *VARIANTS}
+
+
 STUDY = {
     "name": Key(str, REQUIRED, "page name (reports/NAME.html)", _name),
     "title": Key(str, REQUIRED, "page title", None),
@@ -122,6 +143,8 @@ RUNS = {
     "zip": Key(dict, {}, "'section.key' or 'params.name' = [values], lists of one length taken together (the i-th "
                "of each at once), one more sweep dimension: a parameter that moves with another",
                _both(_zip, _dotted)),
+    "tiers": Key(list, list(TIERS), "the tiers that run this group (default every tier; a variant may still drop "
+                 "it): ['large'] for a group only make study-full runs", _tier_list),
     "priority": Key((int, float), 0, "added to the runner's log10 cost estimate of these runs, so a group the "
                     "estimate underrates starts early instead of leaving one worker busy at the end; order only",
                     in_range(-10, 10)),
@@ -138,8 +161,8 @@ GATE = {
     "op": Key(str, REQUIRED, "'<=', '>=' or 'within' (|value - bound| <= tol)", one_of("<=", ">=", "within")),
     "bound": Key((int, float), REQUIRED, "the bound", in_range(None, None)),
     "tol": Key((int, float), None, "the half-width of 'within'", in_range(0, None)),
-    "mode": Key(str, "both", "'full', 'reduced', 'large' or 'both' (every tier): which tier the gate applies to",
-                one_of("full", "reduced", "large", "both")),
+    "mode": Key((str, list), "both", "the tier the gate applies to ('full', 'reduced', 'large', or 'both': every "
+                "tier), or a list of tiers, e.g. ['full', 'large']", _mode),
 }
 REDUCED = {
     "set": Key(dict, {}, "scene overrides applied to every group after its own", _dotted),
@@ -156,11 +179,6 @@ REDUCED_RUN = {
     "sweep": Key(dict, {}, "sweep lists of this group replaced", _both(_sweep, _dotted)),
     "zip": Key(dict, {}, "zip lists of this group replaced (all of them, of one length)", _both(_zip, _dotted)),
 }
-VARIANTS = ("reduced", "large")  # the sections applied on top of the full spec, one per tier
-TIERS = ("reduced", "full", "large")
-TOP = {"study", "runs", "gates", *VARIANTS}
-
-
 @dataclass(frozen=True)
 class Gate:
     name: str
@@ -171,7 +189,7 @@ class Gate:
     op: str
     bound: float
     tol: float | None
-    mode: str
+    mode: tuple[str, ...]   # the tiers it applies to
 
 
 @dataclass(frozen=True)
@@ -260,7 +278,7 @@ def validate(raw: Any, path: Path, reduced: bool = False, tier: str | None = Non
     options = _options(study["analysis"], dict(study["options"], **(red["options"] if red else {})))
     tasks = []
     for i, g in enumerate(groups):
-        if red and g["name"] in red["drop"]:
+        if tier not in g["tiers"] or (red and g["name"] in red["drop"]):
             continue
         tasks += _expand(f"runs[{i}]", g, red, path)
     if not tasks:
@@ -287,7 +305,7 @@ def _gate(i: int, raw: dict) -> Gate:
     if not all(isinstance(v, (str, int, float, bool)) for v in g["where"].values()):
         raise SpecError(f"gates[{i}].where = {g['where']!r}: allowed are labels with scalar values")
     return Gate(g["name"], g["kind"], g["quantity"], g["where"], g["reduce"], g["op"], float(g["bound"]),
-                None if g["tol"] is None else float(g["tol"]), g["mode"])
+                None if g["tol"] is None else float(g["tol"]), gate_tiers(g["mode"]))
 
 
 def analysis_quantities(analysis: str) -> frozenset:

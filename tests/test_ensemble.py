@@ -68,3 +68,15 @@ def test_overlap_is_at_most_one_exactly_when_the_intervals_meet():
     assert ens.overlap(a, {"mean": 1.4, "half": 0.5}) < 1.0
     assert ens.overlap(a, {"mean": -1.6, "half": 0.5}) > 1.0
     assert math.isnan(ens.overlap(a, {"mean": 0.0, "half": math.nan}))
+
+
+def test_a_member_is_paired_with_the_reference_of_its_own_initial_field():
+    """The same seed on another box draws another field: the large tier's 256^2 SPH seed 1 is not fd's 512^2 one."""
+    from studies.analyses.coarsening import _noise
+
+    def member(seed, size):
+        return SimpleNamespace(scene={"initial": {"seed": seed}, "domain": {"size": size}})
+
+    assert _noise(member(1, [256, 256])) == _noise(member(1, [256, 256]))
+    assert _noise(member(1, [256, 256])) != _noise(member(1, [512, 512]))
+    assert _noise(member(1, [256, 256])) != _noise(member(2, [256, 256]))

@@ -69,6 +69,9 @@ BAD = [
     ("[reduced.runs.nothing]\nmethods = ['fd']", "reduced.drop / reduced.runs"),
     ("[reduced]\nset = { 'initial.c0' = 1.5 }", "initial.c0"),
     ("[nonsense]\nx = 1", "[nonsense]"),
+    ("[[gates]]\nname = 'g'\nkind = 'accuracy'\nquantity = 'max_error'\nop = '<='\nbound = 1\nmode = ['full', 'huge']",
+     "gates[0].mode"),
+    ("[[runs]]\nname = 'g2'\nscene = 'paper_periodic'\nmethods = ['fd']\ntiers = ['full', 'full']", "runs[1].tiers"),
 ]
 
 
@@ -78,6 +81,14 @@ def test_bad_spec_values_name_their_key(tmp_path, extra, key):
     with pytest.raises(SceneError) as err:
         specs.load(write_spec(tmp_path, text), reduced=True)
     assert key in str(err.value)
+
+
+def test_a_group_runs_only_in_the_tiers_it_names(tmp_path):
+    extra = ('[[runs]]\nname = "big"\ntiers = ["large"]\nscene = "paper_periodic"\nmethods = ["spectral"]\n'
+             'task = "studies.tasks.operators:operator_error"\nset = { "domain.size" = [32, 32] }\n')
+    p = write_spec(tmp_path, good(extra=extra))
+    groups = {tier: {t.labels["group"] for t in specs.load(p, tier=tier).tasks} for tier in specs.TIERS}
+    assert groups == {"reduced": {"grid"}, "full": {"grid"}, "large": {"grid", "big"}}
 
 
 def test_scene_errors_inside_a_sweep_name_the_group_the_point_and_the_key(tmp_path):
@@ -127,7 +138,8 @@ def test_a_zip_takes_its_lists_together_as_one_more_sweep_dimension(tmp_path):
 
 def _gate(**kw):
     base = dict(name="g", kind="accuracy", quantity="q", where={}, reduce="max", op="<=", bound=1.0, tol=None, mode="both")
-    return specs.Gate(**dict(base, **kw))
+    kw = dict(base, **kw)
+    return specs.Gate(**dict(kw, mode=specs.gate_tiers(kw["mode"])))
 
 
 def test_gates_pass_fail_pend_and_report_their_margin():
@@ -157,6 +169,8 @@ def test_gates_pass_fail_pend_and_report_their_margin():
     assert gate_eval.evaluate([_gate(mode="large")], q, tier="full") == []
     assert len(gate_eval.evaluate([_gate(mode="large")], q, tier="large")) == 1
     assert len(gate_eval.evaluate([_gate(mode="both")], q, tier="large")) == 1
+    assert len(gate_eval.evaluate([_gate(mode=["full", "large"])], q, tier="large")) == 1
+    assert gate_eval.evaluate([_gate(mode=["full", "large"])], q, tier="reduced") == []
     (g,) = gate_eval.evaluate([_gate(quantity="nothing")], q, tier="full")
     assert g["status"] == "fail" and "no rows" in g["note"]
 
@@ -240,6 +254,26 @@ def test_the_large_tier_applies_its_section_and_its_gates(tmp_path):
     with pytest.raises(specs.SpecError, match="tier 'huge'"):
         specs.load(p, tier="huge")
     assert specs.has_section(p, "large") and not specs.has_section(p, "reduced")
+
+
+def test_the_large_tier_holds_the_full_tier_of_the_studies_it_enlarges():
+    """Stability, time accuracy and work precision: the large tier runs every task of the full one and more."""
+    for name in ("stability", "time-accuracy", "work-precision"):
+        full, large = ({t.key for t in specs.load(name, tier=tier).tasks} for tier in ("full", "large"))
+        assert full < large, name
+
+
+def test_the_large_paper_periodic_ensembles_are_the_big_boxes():
+    """fd and spectral on at least 512^2, fem and SPH on at least 256^2, to t = 30000, at least 4 seeds each."""
+    study = specs.load("paper-periodic", tier="large")
+    members = {}
+    for t in study.tasks:
+        sc = t.params["scene"]
+        assert sc["time"]["t_end"] == 30000
+        assert min(sc["domain"]["size"]) >= (512 if t.method in ("fd", "spectral") else 256), t.labels
+        members.setdefault((t.labels["group"], t.method), set()).add(t.key)
+    assert {m for _, m in members} == {"fd", "spectral", "fem", "sph"}
+    assert min(len(k) for k in members.values()) >= 4
 
 
 def test_a_key_changes_with_the_version_of_a_numerical_library(paper_periodic, monkeypatch):

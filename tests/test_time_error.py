@@ -44,7 +44,7 @@ def fake_results(rel: float, tight_rel: float):
 
 
 GATE = Gate("max epsilon against fd, spectral", "accuracy", "max_epsilon_contour", {"method": "spectral"}, "max",
-            "<=", 0.05, None, "both")
+            "<=", 0.05, None, ("reduced", "full", "large"))
 
 
 def epsilon_page(rel, tight_rel):

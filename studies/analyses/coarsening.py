@@ -320,15 +320,16 @@ def _member(run, ref, window, eps_window) -> dict:
 
 
 def _noise(run):
-    """The seed of a run's initial field: the reference member of the same one shares it, whether the
-    ensemble sweeps it or holds it (an ensemble of particle arrangements)."""
-    return run.scene["initial"].get("seed")
+    """What makes a run's initial field: the noise's seed and the box (a seed on another box draws another
+    field). The reference member of the same field shares it, whether the ensemble sweeps the seed or
+    holds it (an ensemble of particle arrangements)."""
+    return run.scene["initial"].get("seed"), tuple(run.scene["domain"]["size"])
 
 
 def _name(e) -> str:
     """The ensemble's method and coordinates, and which seed it varies when that is not the noise's."""
-    varied = [k for k in ens.SEEDS if k in e.runs[0].labels and k != "initial.seed"]
-    return label(e.runs[0], omit=ens.SEEDS) + (f" over {', '.join(varied)}" if varied else "")
+    varied = [k for k in ens.SEEDS if k in e.runs[0].labels]
+    return label(e.runs[0], omit=ens.SEEDS) + ("" if varied == ["initial.seed"] else f" over {' and '.join(varied)}")
 
 
 def _coords(e) -> dict:
@@ -418,7 +419,8 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
                 bands["epsilon"], xlabel="t", ylabel="epsilon", logx=True, logy=True, notes=notes),
                 _band_table(bands["epsilon"], "epsilon"), "Band: the 95 % t-interval of the mean over the seeds."))
     text = (f"Runs that differ only in a seed (docs/studies.md#ensembles): of the initial noise (initial.seed, "
-            f"every method from the same fields) or of the particle arrangement (sph.seed, on one field). Each "
+            f"every method from the same fields), of the particle arrangement (sph.seed, on one field), or of "
+            f"both at once (each member its own field and its own particles). Each "
             f"quantity of the runs above, measured on every seed, and its mean "
             f"with the 95 % Student-t interval of the mean. The exponents are fitted over t in [{window[0]:g}, "
             f"{window[1]:g}]; t_sep is the first time max c - min c reaches {SEPARATED} (linear between outputs, "

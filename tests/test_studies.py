@@ -264,15 +264,18 @@ def test_the_large_tier_holds_the_full_tier_of_the_studies_it_enlarges():
 
 
 def test_the_large_paper_periodic_ensembles_are_the_big_boxes():
-    """fd and spectral on at least 512^2, fem and SPH on at least 256^2, to t = 30000, at least 4 seeds each."""
+    """fd and spectral on at least 512^2, fem and SPH on at least 256^2 (fd there too, as their reference from
+    the same fields), to t = 30000, at least 4 seeds each."""
     study = specs.load("paper-periodic", tier="large")
-    members = {}
+    members, largest = {}, {}
     for t in study.tasks:
         sc = t.params["scene"]
-        assert sc["time"]["t_end"] == 30000
-        assert min(sc["domain"]["size"]) >= (512 if t.method in ("fd", "spectral") else 256), t.labels
+        side = min(sc["domain"]["size"])
+        assert sc["time"]["t_end"] == 30000 and side >= 256, t.labels
+        largest[t.method] = max(largest.get(t.method, 0), side)
         members.setdefault((t.labels["group"], t.method), set()).add(t.key)
-    assert {m for _, m in members} == {"fd", "spectral", "fem", "sph"}
+    assert set(largest) == {"fd", "spectral", "fem", "sph"}
+    assert min(largest["fd"], largest["spectral"]) >= 512 and min(largest["fem"], largest["sph"]) >= 256
     assert min(len(k) for k in members.values()) >= 4
 
 

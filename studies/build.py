@@ -48,11 +48,11 @@ def page_digest(study: Study, outcome: Outcome) -> str:
 
 
 def run(studies: list[Study], out: Path, *, scheduler: str | None = None, workers: int | None = None,
-        progress: bool = True, log=print) -> list[dict]:
+        progress: bool = True, log=print, stored_only: bool = False) -> list[dict]:
     out = Path(out)
     store = Store(out / "store")
     outcome = compute([t for s in studies for t in s.tasks], store, scheduler=scheduler, workers=workers,
-                      progress=progress, log=log)
+                      progress=progress, log=log, stored_only=stored_only)
     metas = []
     for study in studies:
         digest = page_digest(study, outcome)

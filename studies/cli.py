@@ -35,6 +35,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                       help="which variant of the specs: reduced (make test), full (the specs as written, make "
                            "study; the default) or large (big boxes and ensembles, make study-full)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--stored-only", action="store_true",
+                   help="compute nothing: write the pages from the runs the store holds, the rest pending (a "
+                        "look at a long study, e.g. the large tier, while it runs)")
 
 
 def cmd_study(args) -> int:
@@ -43,7 +46,7 @@ def cmd_study(args) -> int:
     studies = [spec.load(s, tier=args.tier) for s in args.specs]
     _check_distinct(studies)
     build.run(studies, Path(args.out), scheduler=args.scheduler, workers=args.workers,
-              progress=not args.no_progress)
+              progress=not args.no_progress, stored_only=args.stored_only)
     return _report_failed(Path(args.out), [s.name for s in studies])
 
 

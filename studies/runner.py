@@ -1,7 +1,7 @@
 """Compute the tasks a study needs that the store lacks, on dask.distributed.
 
 Under the store's lock: tasks whose method (or API) cannot be loaded are set aside
-as pending, without starting anything; tasks with a sealed result are skipped; the
+as pending, without starting anything (``stored_only``: every missing task, and no lock); tasks with a sealed result are skipped; the
 rest are submitted to a ``LocalCluster`` (``workers`` processes of one thread each)
 or to the scheduler at ``scheduler``, and each result is written to the store as
 soon as it arrives, so an interrupted study keeps every finished run. No cluster is
@@ -50,10 +50,24 @@ def _client(scheduler: str | None, workers: int | None):
         yield client
 
 
+STORED_ONLY = "not computed yet (--stored-only)"
+
+
 def compute(tasks: Iterable[Task], store: Store, *, scheduler: str | None = None, workers: int | None = None,
-            progress: bool = True, log=print) -> Outcome:
+            progress: bool = True, log=print, stored_only: bool = False) -> Outcome:
+    """``stored_only``: compute nothing, and show what the store lacks as pending. It reads without the
+    store's lock (results are sealed last, so a half-written one reads as missing), so that a long
+    study's pages can be looked at while that study holds the lock."""
     unique = {t.key: t for t in tasks}
     out = Outcome(total=len(unique))
+    if stored_only:
+        for key in unique:
+            if store.has(key):
+                out.stored += 1
+            else:
+                out.transient[key] = failed(STORED_ONLY, unavailable=True)
+        log(f"{out.total} runs: {out.stored} stored, {len(out.transient)} pending (not computed: --stored-only)")
+        return out
     with store.lock():
         missing = []
         for key, t in unique.items():

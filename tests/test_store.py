@@ -107,6 +107,23 @@ def test_nothing_missing_starts_no_cluster(tmp_path, monkeypatch):
     assert (out.stored, out.computed) == (1, 0)
 
 
+def test_stored_only_computes_nothing_takes_no_lock_and_shows_the_rest_pending(tmp_path, monkeypatch):
+    study = specs.load(write_spec(tmp_path, operator_spec('"params.mode" = [1, 2]', name="store-test")))
+    st = Store(tmp_path / "store")
+    compute(study.tasks[:1], st, workers=1, progress=False, log=lambda *_: None)
+    import studies.runner as runner
+
+    def refused(*a, **k):
+        raise AssertionError("--stored-only started a cluster or took the lock")
+
+    monkeypatch.setattr(runner, "_client", refused)
+    monkeypatch.setattr(Store, "lock", refused)  # a long study may hold it
+    out = compute(study.tasks, st, progress=False, log=lambda *_: None, stored_only=True)
+    assert (out.stored, out.computed) == (1, 0)
+    (pending,) = out.transient.values()
+    assert pending["unavailable"] and "--stored-only" in pending["reason"]
+
+
 def _computing(stdout: str) -> int:
     return int(re.search(r"computing (\d+)", stdout).group(1))
 
@@ -172,3 +189,21 @@ def test_a_study_runs_on_an_existing_scheduler(tmp_path):
         assert "sphch" in cluster.scheduler.task_prefixes  # the runs went through this scheduler
     st = Store(out / "store")
     assert all(st.has(t.key) for t in specs.load(spec).tasks)
+
+
+def test_stored_only_pages_a_study_part_way_with_its_ensemble_gates_pending(tmp_path):
+    """An ensembles-only study (as the large tier is), two of three seeds stored: the page shows the third as
+    pending and the ensemble's gate waits for it instead of judging two seeds."""
+    gate = ("\n[[gates]]\nname = 'ensemble exponent'\nkind = 'accuracy'\nquantity = 'ensemble_exponent_contour'\n"
+            "where = { method = 'spectral' }\nreduce = 'only'\nop = 'within'\nbound = -0.333\ntol = 10\n")
+    out = tmp_path / "out"
+    part = write_spec(tmp_path, SIMULATION_SPEC.format(seeds="[1, 2]") + gate, name="part.toml")
+    whole = write_spec(tmp_path, SIMULATION_SPEC.format(seeds="[1, 2, 3]") + gate, name="whole.toml")
+    cmd = [*SPHCH, "study", "--out", str(out), "--workers", "1", "--no-progress"]
+    assert subprocess.run([*cmd, str(part)], capture_output=True, text=True, timeout=600).returncode == 0
+    look = subprocess.run([*cmd, str(whole), "--stored-only"], capture_output=True, text=True, timeout=600)
+    assert look.returncode == 0 and "computing" not in look.stdout, look.stdout + look.stderr
+    (g,) = json.loads((out / "kill-test" / "gates.json").read_text())
+    assert g["status"] == "pending"
+    assert "not computed yet" in (out / "kill-test.html").read_text()
+    assert len(sealed(out / "store")) == 2

@@ -48,11 +48,29 @@ def build(study, results) -> Page:
     runs, ensembles = ens.split(results.runs)
     rows, sections = [], []
 
-    png, data = figures.snapshot_grid([(label(r), r) for r in runs], [*opts["snapshots"], math.inf])
-    sections.append(Section("Snapshots", "The concentration of every run at the seed's Fig. 1 times and at the "
+    # a tier of ensembles alone (the large one) shows the first member of each
+    shown = runs or [e.runs[0] for e in ensembles]
+    png, data = figures.snapshot_grid([(label(r), r) for r in shown], [*opts["snapshots"], math.inf])
+    whose = "every run" if runs else "the first member of every ensemble"
+    sections.append(Section("Snapshots", f"The concentration of {whose} at the seed's Fig. 1 times and at the "
                             "end, from one continuous initial field; dark is c = 1.",
                             figures=(Figure("Snapshots", png, pd.DataFrame(data)),)))
+    conclusions = _single_runs(results, runs, opts, window, rows, sections) if runs else []
+    if ensembles:
+        eps_window = tuple(float(v) for v in opts["epsilon_window"]) or window
+        section, conclusion = _ensemble_section(results, ensembles, opts, window, eps_window, rows)
+        sections.append(section)
+        conclusions.append(conclusion)
+    rows += health_rows(results.runs)
+    sections.append(Section("Conservation and cost", "Mass drift is max |m(t) - m(0)| / m(0); energy rises "
+                            "count the output intervals over which the discrete energy grew.",
+                            tables=(Table("Per run", health_table(results.runs)),)))
+    return Page(tuple(sections), quantities(rows), tuple(conclusions))
 
+
+def _single_runs(results, runs, opts, window, rows, sections) -> list[Conclusion]:
+    """The sections and conclusions of the runs outside the ensembles: Omega(t) and its exponent, l(t),
+    epsilon against the reference; their quantities go into ``rows``, their sections into ``sections``."""
     fit_rows, figs = [], []
     for name, title in OMEGAS:
         ser, numbers = [], []
@@ -76,16 +94,7 @@ def build(study, results) -> Page:
     sections.append(_length_section(runs, window, -opts["theory"], rows))
     eps_window = tuple(float(v) for v in opts["epsilon_window"]) or window
     sections.append(_epsilon_section(results, runs, opts["reference"], window, eps_window, rows))
-    conclusions = _conclusions(runs, opts, window, eps_window, rows)
-    if ensembles:
-        section, conclusion = _ensemble_section(results, ensembles, opts, window, eps_window, rows)
-        sections.append(section)
-        conclusions.append(conclusion)
-    rows += health_rows(results.runs)
-    sections.append(Section("Conservation and cost", "Mass drift is max |m(t) - m(0)| / m(0); energy rises "
-                            "count the output intervals over which the discrete energy grew.",
-                            tables=(Table("Per run", health_table(results.runs)),)))
-    return Page(tuple(sections), quantities(rows), tuple(conclusions))
+    return _conclusions(runs, opts, window, eps_window, rows)
 
 
 def _fitted(rows, quantity, run, t, v, window, **columns) -> dict:
@@ -372,6 +381,7 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
         errors = _ensemble_time_error(results, e, refs, window, eps_window)
         bad = [r for r in e.runs if not r.has_data]
         note = f"{len(bad)} of {len(e.runs)} seeds without data: {bad[0].status_text()}" if bad else ""
+        waiting = any(r.pending for r in e.runs)  # a statistic with members to come is not a verdict yet
         labels = _coords(e)
         stats[name] = {}
         entry = {"ensemble": name, "seeds": len(e.runs) - len(bad)}
@@ -380,9 +390,9 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
             stats[name][q] = got
             if q in PAIRED and e.method == ref_method:
                 continue
-            rows.append(row(f"ensemble_{q}", got["mean"], note=note, seeds=got["n"], **labels,
+            rows.append(row(f"ensemble_{q}", got["mean"], note=note, pending=waiting, seeds=got["n"], **labels,
                             **errors.get(q, {})))
-            rows.append(row(f"ensemble_{q}_ci", got["half"], note=note, seeds=got["n"], **labels))
+            rows.append(row(f"ensemble_{q}_ci", got["half"], note=note, pending=waiting, seeds=got["n"], **labels))
             entry[q] = got["mean"]
             entry[f"{q} ±"] = got["half"]
         summary.append(entry)
@@ -454,9 +464,10 @@ def _overlaps(ensembles, stats, reference, rows) -> tuple[str | None, dict]:
         if e is ref:
             continue
         labels = _coords(e)
+        waiting = any(r.pending for r in (*e.runs, *ref.runs))
         for q in ("exponent_contour", "exponent_length"):
             v = ens.overlap(stats[name][q], stats[ref_name][q])
-            rows.append(row(f"ensemble_{q}_overlap", v, seeds=stats[name][q]["n"], **labels))
+            rows.append(row(f"ensemble_{q}_overlap", v, pending=waiting, seeds=stats[name][q]["n"], **labels))
             out[(name, q)] = v
     return ref_name, out
 

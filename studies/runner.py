@@ -1,7 +1,8 @@
 """Compute the tasks a study needs that the store lacks, on dask.distributed.
 
 Under the store's lock: tasks whose method (or API) cannot be loaded are set aside
-as pending, without starting anything (``stored_only``: every missing task, and no lock); tasks with a sealed result are skipped; the
+as pending, without starting anything (``stored_only``: every missing task, and no
+lock); tasks with a sealed result are skipped; the
 rest are submitted to a ``LocalCluster`` (``workers`` processes of one thread each)
 or to the scheduler at ``scheduler``, and each result is written to the store as
 soon as it arrives, so an interrupted study keeps every finished run. No cluster is

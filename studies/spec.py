@@ -179,6 +179,8 @@ REDUCED_RUN = {
     "sweep": Key(dict, {}, "sweep lists of this group replaced", _both(_sweep, _dotted)),
     "zip": Key(dict, {}, "zip lists of this group replaced (all of them, of one length)", _both(_zip, _dotted)),
 }
+
+
 @dataclass(frozen=True)
 class Gate:
     name: str

@@ -128,7 +128,8 @@ def test_a_zip_takes_its_lists_together_as_one_more_sweep_dimension(tmp_path):
                t.labels["domain.spacing"]) for t in study.tasks}
     assert points == {(1, 2.0, 16, 2.0), (2, 2.0, 16, 2.0), (1, 1.0, 32, 1.0), (2, 1.0, 32, 1.0)}
     red = text + '\n[reduced.runs.grid]\nzip = { "domain.spacing" = [2.0], "domain.size" = [[16, 16]] }\n'
-    assert {t.params["scene"]["domain"]["size"][0] for t in specs.load(write_spec(tmp_path, red), reduced=True).tasks} == {16}
+    reduced = specs.load(write_spec(tmp_path, red), reduced=True)
+    assert {t.params["scene"]["domain"]["size"][0] for t in reduced.tasks} == {16}
     for bad, key in (('"domain.size" = [[16, 16]]', "one length"),
                      ('"domain.size" = [[16, 16], [32, 32]], "params.mode" = [1, 2]', "both sweep and zip")):
         wrong = text.replace('"domain.size" = [[16, 16], [32, 32]]', bad)
@@ -137,7 +138,8 @@ def test_a_zip_takes_its_lists_together_as_one_more_sweep_dimension(tmp_path):
 
 
 def _gate(**kw):
-    base = dict(name="g", kind="accuracy", quantity="q", where={}, reduce="max", op="<=", bound=1.0, tol=None, mode="both")
+    base = dict(name="g", kind="accuracy", quantity="q", where={}, reduce="max", op="<=", bound=1.0, tol=None,
+                mode="both")
     kw = dict(base, **kw)
     return specs.Gate(**dict(kw, mode=specs.gate_tiers(kw["mode"])))
 

@@ -80,3 +80,19 @@ def test_a_member_is_paired_with_the_reference_of_its_own_initial_field():
     assert _noise(member(1, [256, 256])) == _noise(member(1, [256, 256]))
     assert _noise(member(1, [256, 256])) != _noise(member(1, [512, 512]))
     assert _noise(member(1, [256, 256])) != _noise(member(2, [256, 256]))
+
+
+def test_two_ensembles_of_one_method_on_two_boxes_keep_apart():
+    """The large tier has fd on 512^2 (against spectral) and on 256^2 (for fem and SPH): their statistics are
+    kept under distinct names, or the second would overwrite the first's."""
+    from studies.analyses.coarsening import _name, _several_boxes
+
+    def ensemble(group, size):
+        run = SimpleNamespace(method="fd", labels={"group": group, "method": "fd", "scene": "s", "initial.seed": 1},
+                              scene={"domain": {"size": size}})
+        return ens.Ensemble({"group": group, "method": "fd", "scene": "s"}, (run,))
+
+    big, small = ensemble("ensemble", [512, 512]), ensemble("ensemble-fem-sph", [256, 256])
+    assert _several_boxes([big, small]) and not _several_boxes([big, big])
+    assert _name(big, True) != _name(small, True)
+    assert _name(big) == "fd"

@@ -335,10 +335,17 @@ def _noise(run):
     return run.scene["initial"].get("seed"), tuple(run.scene["domain"]["size"])
 
 
-def _name(e) -> str:
-    """The ensemble's method and coordinates, and which seed it varies when that is not the noise's."""
+def _name(e, boxes: bool = False) -> str:
+    """The ensemble's method and coordinates, which seed it varies when that is not the noise's, and with
+    ``boxes`` (the ensembles differ in box, as the large tier's) its box."""
     varied = [k for k in ens.SEEDS if k in e.runs[0].labels]
-    return label(e.runs[0], omit=ens.SEEDS) + ("" if varied == ["initial.seed"] else f" over {' and '.join(varied)}")
+    size = e.runs[0].scene["domain"]["size"]
+    return (label(e.runs[0], omit=ens.SEEDS) + ("" if varied == ["initial.seed"] else f" over {' and '.join(varied)}")
+            + (f" on {size[0]:g} x {size[1]:g}" if boxes else ""))
+
+
+def _several_boxes(ensembles) -> bool:
+    return len({tuple(e.runs[0].scene["domain"]["size"]) for e in ensembles}) > 1
 
 
 def _coords(e) -> dict:
@@ -373,8 +380,9 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
     ref_method = opts["reference"]
     refs = {_noise(r): r for e in ensembles if e.method == ref_method for r in e.runs}
     summary, members, stats, bands = [], [], {}, {n: [] for n in ("omega_contour", "length_sk", "epsilon")}
+    boxes = _several_boxes(ensembles)
     for e in ensembles:
-        name = _name(e)
+        name = _name(e, boxes)
         per = [_member(r, refs.get(_noise(r)), window, eps_window) for r in e.runs]
         members += [{"ensemble": name, "seed": ", ".join(f"{k}={r.labels[k]}" for k in ens.SEEDS if k in r.labels),
                      "status": r.status_text(), **m} for r, m in zip(e.runs, per)]
@@ -457,10 +465,11 @@ def _overlaps(ensembles, stats, reference, rows) -> tuple[str | None, dict]:
     ref = next((e for e in ensembles if e.method == reference), None)
     if ref is None:
         return None, {}
-    ref_name = _name(ref)
+    boxes = _several_boxes(ensembles)
+    ref_name = _name(ref, boxes)
     out = {}
     for e in ensembles:
-        name = _name(e)
+        name = _name(e, boxes)
         if e is ref:
             continue
         labels = _coords(e)

@@ -15,7 +15,7 @@ import logging
 import math
 import os
 import sys
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from typing import Iterable
 
@@ -61,25 +61,20 @@ def compute(tasks: Iterable[Task], store: Store, *, scheduler: str | None = None
     study's pages can be looked at while that study holds the lock."""
     unique = {t.key: t for t in tasks}
     out = Outcome(total=len(unique))
-    if stored_only:
-        for key in unique:
-            if store.has(key):
-                out.stored += 1
-            else:
-                out.transient[key] = failed(STORED_ONLY, unavailable=True)
-        log(f"{out.total} runs: {out.stored} stored, {len(out.transient)} pending (not computed: --stored-only)")
-        return out
-    with store.lock():
+    with nullcontext() if stored_only else store.lock():
         missing = []
         for key, t in unique.items():
             if store.has(key):
                 out.stored += 1
             elif why := t.unavailable():
                 out.transient[key] = failed(why, unavailable=True)
+            elif stored_only:
+                out.transient[key] = failed(STORED_ONLY, unavailable=True)
             else:
                 missing.append(t)
-        log(f"{out.total} runs: {out.stored} stored, {len(out.transient)} pending (method unavailable), "
-            f"computing {len(missing)}")
+        log(f"{out.total} runs: {out.stored} stored, {len(out.transient)} pending "
+            + ("(not computed: --stored-only)" if stored_only else
+               f"(method unavailable), computing {len(missing)}"))
         if missing:
             _run(missing, store, out, scheduler, workers, progress)
     return out

@@ -55,9 +55,9 @@ def build(study, results) -> Page:
     sections.append(Section("Snapshots", f"The concentration of {whose} at the seed's Fig. 1 times and at the "
                             "end, from one continuous initial field; dark is c = 1.",
                             figures=(Figure("Snapshots", png, pd.DataFrame(data)),)))
-    conclusions = _single_runs(results, runs, opts, window, rows, sections) if runs else []
+    eps_window = tuple(float(v) for v in opts["epsilon_window"]) or window
+    conclusions = _single_runs(results, runs, opts, window, eps_window, rows, sections) if runs else []
     if ensembles:
-        eps_window = tuple(float(v) for v in opts["epsilon_window"]) or window
         section, conclusion = _ensemble_section(results, ensembles, opts, window, eps_window, rows)
         sections.append(section)
         conclusions.append(conclusion)
@@ -68,7 +68,7 @@ def build(study, results) -> Page:
     return Page(tuple(sections), quantities(rows), tuple(conclusions))
 
 
-def _single_runs(results, runs, opts, window, rows, sections) -> list[Conclusion]:
+def _single_runs(results, runs, opts, window, eps_window, rows, sections) -> list[Conclusion]:
     """The sections and conclusions of the runs outside the ensembles: Omega(t) and its exponent, l(t),
     epsilon against the reference; their quantities go into ``rows``, their sections into ``sections``."""
     fit_rows, figs = [], []
@@ -92,7 +92,6 @@ def _single_runs(results, runs, opts, window, rows, sections) -> list[Conclusion
         figures=tuple(figs), tables=(Table("Fitted exponents", pd.DataFrame(fit_rows)),)))
 
     sections.append(_length_section(runs, window, -opts["theory"], rows))
-    eps_window = tuple(float(v) for v in opts["epsilon_window"]) or window
     sections.append(_epsilon_section(results, runs, opts["reference"], window, eps_window, rows))
     return _conclusions(runs, opts, window, eps_window, rows)
 
@@ -381,8 +380,8 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
     refs = {_noise(r): r for e in ensembles if e.method == ref_method for r in e.runs}
     summary, members, stats, bands = [], [], {}, {n: [] for n in ("omega_contour", "length_sk", "epsilon")}
     boxes = _several_boxes(ensembles)
-    for e in ensembles:
-        name = _name(e, boxes)
+    names = [_name(e, boxes) for e in ensembles]
+    for e, name in zip(ensembles, names):
         per = [_member(r, refs.get(_noise(r)), window, eps_window) for r in e.runs]
         members += [{"ensemble": name, "seed": ", ".join(f"{k}={r.labels[k]}" for k in ens.SEEDS if k in r.labels),
                      "status": r.status_text(), **m} for r, m in zip(e.runs, per)]
@@ -414,7 +413,7 @@ def _ensemble_section(results, ensembles, opts, window, eps_window, rows) -> tup
                     if ref is not None and r.has_data and ref.has_data)]
             t, mean, lo, hi = ens.band(eps)
             bands["epsilon"].append({"label": name, "x": t, "y": mean, "band": (np.maximum(lo, mean * 1e-3), hi)})
-    ref_name, overlaps = _overlaps(ensembles, stats, opts["ensemble_reference"], rows)
+    ref_name, overlaps = _overlaps(ensembles, names, stats, opts["ensemble_reference"], rows)
     theory = opts["theory"]
     notes = status_notes([r for e in ensembles for r in e.runs])
     local = [dict(zip(("label", "x", "y"), (s["label"], *local_exponent(s["x"], s["y"])))) for s in bands["length_sk"]]
@@ -460,16 +459,14 @@ def _band_table(series, name) -> pd.DataFrame:
                          for s in series for t, y, a, b in zip(s["x"], s["y"], *s["band"])])
 
 
-def _overlaps(ensembles, stats, reference, rows) -> tuple[str | None, dict]:
-    """The reference method's first ensemble, and each other ensemble's exponent intervals against its."""
-    ref = next((e for e in ensembles if e.method == reference), None)
+def _overlaps(ensembles, names, stats, reference, rows) -> tuple[str | None, dict]:
+    """The reference method's first ensemble, and each other ensemble's exponent intervals against its
+    (``names``: the ensembles' names, which key ``stats``)."""
+    ref, ref_name = next(((e, n) for e, n in zip(ensembles, names) if e.method == reference), (None, None))
     if ref is None:
         return None, {}
-    boxes = _several_boxes(ensembles)
-    ref_name = _name(ref, boxes)
     out = {}
-    for e in ensembles:
-        name = _name(e, boxes)
+    for e, name in zip(ensembles, names):
         if e is ref:
             continue
         labels = _coords(e)

@@ -35,8 +35,17 @@ class Outcome:
     transient: dict = field(default_factory=dict)  # key -> summary
 
 
+# dask's defaults serve a dashboard, which this harness does not show: the workers' profiler samples the
+# running task's stack every 10 ms, and every process ticks its event loop every 20 ms and polls memory
+# and system use every 0.1-0.5 s. That CPU is taken from the runs (docs/studies.md#cost).
+LOCAL_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                 "distributed.admin.system-monitor.interval": "5s",
+                 "distributed.worker.memory.monitor-interval": "1s"}
+
+
 @contextmanager
 def _client(scheduler: str | None, workers: int | None):
+    import dask
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
@@ -45,9 +54,10 @@ def _client(scheduler: str | None, workers: int | None):
         return
     # no dashboard; the scheduler's own HTTP endpoint on a free local port, not 8787, so that
     # two studies at once do not compete for it
-    with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                      dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    with dask.config.set(LOCAL_CLUSTER), \
+            LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                         dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                         silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
 
 

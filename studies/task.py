@@ -115,7 +115,7 @@ def failed(reason: str, **extra) -> dict:
 
 def execute(func: str, params: dict) -> tuple[dict, dict]:
     """Run a task on a worker. Whatever the task raises becomes a 'failed' result, so a sweep goes on."""
-    t0, cpu0 = time.perf_counter(), time.process_time()
+    started, t0, cpu0 = time.time(), time.perf_counter(), time.process_time()
     try:
         fn = resolve(func)
         summary, arrays = fn.run(**params)
@@ -127,6 +127,7 @@ def execute(func: str, params: dict) -> tuple[dict, dict]:
         summary, arrays = failed(f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc()), {}
     summary.setdefault("wall_time_s", time.perf_counter() - t0)
     summary["cpu_time_s"] = time.process_time() - cpu0  # what a run costs on a shared machine
+    summary["task_span_s"] = [started, time.time()]  # when on the worker, epoch seconds: how a sweep was scheduled
     summary.setdefault("code", {"source_hash": provenance.source_hash(), "task_source": module_hash(func),
                                 "git": provenance.git_commit()})
     summary.setdefault("versions", provenance.versions())

@@ -174,6 +174,21 @@ def test_a_study_killed_part_way_loses_nothing_and_recomputes_only_the_rest(tmp_
     assert "kill-test" in (out / "index.html").read_text()
 
 
+def test_the_cluster_a_study_starts_runs_its_workers_without_the_profiler():
+    """The local cluster's workers run with LOCAL_CLUSTER's settings, not dask's defaults, whose
+    profiler samples every running task's stack every 10 ms."""
+    import dask
+    import dask.distributed  # noqa: F401 - loads distributed's defaults into dask.config
+
+    import studies.runner as runner
+
+    assert dask.config.get("distributed.worker.profile.enabled")  # dask's default, outside the cluster
+    with runner._client(None, 1) as client:
+        (got,) = client.run(lambda: {k: dask.config.get(k) for k in runner.LOCAL_CLUSTER}).values()
+    assert got == runner.LOCAL_CLUSTER
+    assert not got["distributed.worker.profile.enabled"]
+
+
 def test_a_study_runs_on_an_existing_scheduler(tmp_path):
     from dask.distributed import LocalCluster
 

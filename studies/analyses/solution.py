@@ -169,10 +169,12 @@ def reference_separation(ref, run, level: float) -> float:
     nodes (``_seen``) at every output. A coarser node set misses the peaks of c by O(h^2) and so crosses
     later; seen at its own finer nodes the reference would charge that sampling to the run's error."""
     times = np.asarray(ref.arrays.get("times", []), dtype=float)
-    if not times.size:
-        return math.nan
-    spread = np.array([np.ptp(_seen(ref, run, i)[0]) for i in range(len(times))])
-    return metrics.first_crossing(times, spread, level)
+    spread = []
+    for i in range(len(times)):  # up to the first output at the level: the crossing needs no later one
+        spread.append(np.ptp(_seen(ref, run, i)[0]))
+        if spread[-1] >= level:
+            break
+    return metrics.first_crossing(times[:len(spread)], spread, level) if spread else math.nan
 
 
 def errors(run, ref, opts: dict) -> dict:

@@ -86,6 +86,18 @@ def test_the_reference_separation_is_seen_through_the_runs_nodes(on_grid):
     assert solution.reference_separation(ref, run, 0.5) == pytest.approx(_crossing(44.0, 1.0), rel=1e-5)
 
 
+def test_the_reference_separation_reads_the_outputs_up_to_its_first_crossing(on_grid):
+    """Stopping at the first output at the level gives the crossing of the whole series: s m (the spread at
+    the run's nodes) is linear from 0.25 m to 0.75 m between t_sep -+ 5, so a level l crosses at
+    t_sep + 20 (l / m - 0.5); at l = 0.3 an output (0.23) lies above half the level but below it."""
+    ref, run = _run(spacing=0.25), _run(spacing=1.0)
+    m = np.abs(_mode(1.0)[1]).max()
+    for level in (0.3, 0.5, 0.6):
+        want = 44.0 + 20 * (level / m - 0.5)
+        assert solution.reference_separation(ref, run, level) == pytest.approx(want, rel=1e-5)
+    assert math.isnan(solution.reference_separation(ref, run, 0.995))  # never reached
+
+
 def test_a_run_without_the_linear_time_has_no_field_error(on_grid):
     ref = _run(spacing=0.25)
     got = solution.errors(_run(), ref, dict(OPTS, linear_time=21.0))

@@ -156,6 +156,7 @@ def discretize(scene: Scene) -> Discretization:
         lap_bound=float(lam.max()),
         stats=stats,
         matrices=squared(lambda: L),
+        matrices_exact=True,
     )
 
 

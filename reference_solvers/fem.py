@@ -350,6 +350,7 @@ def discretize(scene: Scene) -> Discretization:
         precondition=precondition,
         solve_lap=solve_lap,
         matrices=squared(lambda: _lumped_laplacian(a)),
+        matrices_exact=not consistent,
     )
 
 

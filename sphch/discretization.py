@@ -94,6 +94,7 @@ class Discretization:
     precondition: Callable[[float, float, Vector], Vector] | None = None
     # () -> (Lmu, Lmu Lc) as scipy sparse matrices, or a sparse approximation (None: none offered)
     matrices: Callable[[], tuple] | None = None
+    matrices_exact: bool = False            # whether they are Lmu and Lmu Lc themselves, to round-off
     # x of (I - a Lmu + b Lmu Lc) x = Lmu r in one pass, where the method diagonalises both (None: solve(lap_mu))
     solve_lap: Callable[[float, float, Vector], Vector] | None = None
 

@@ -25,6 +25,7 @@ def _disc(method, raw, **over):
 ], ids=["fd", "fd-open", "fem", "fem-open"])
 def test_the_matrices_are_the_methods_own_operators(method, raw, over):
     disc = _disc(method, raw, **over)
+    assert disc.matrices_exact
     Lmu, LmuLc = disc.matrices()
     rng = np.random.default_rng(3)
     for _ in range(3):
@@ -42,6 +43,7 @@ def test_sph_hands_over_the_five_point_stencil_of_its_lattice(raw, disorder):
     (Lmu, LmuLc), (fd_L, fd_LL) = sph.matrices(), fd.matrices()
     assert (Lmu != fd_L).nnz == 0 and (LmuLc != fd_LL).nnz == 0
     assert np.abs(sph.points - fd.points).max() <= disorder * 1.0 + 1e-12
+    assert not sph.matrices_exact
 
 
 def test_spectral_hands_over_the_five_point_stencil_which_agrees_at_long_waves():
@@ -50,6 +52,7 @@ def test_spectral_hands_over_the_five_point_stencil_which_agrees_at_long_waves()
     relative difference of (2 pi / 48)^2 / 12 = 1.4e-3."""
     raw = {**BOX, "domain": {**BOX["domain"], "size": [48, 40]}}
     disc = _disc("spectral", raw)
+    assert not disc.matrices_exact
     Lmu, LmuLc = disc.matrices()
     fd_L, fd_LL = _disc("fd", raw).matrices()
     assert (Lmu != fd_L).nnz == 0 and (LmuLc != fd_LL).nnz == 0
@@ -57,3 +60,13 @@ def test_spectral_hands_over_the_five_point_stencil_which_agrees_at_long_waves()
     wave = np.cos(2 * np.pi * x / 48)
     rel = np.abs(Lmu @ wave - disc.lap_mu(wave)).max() / np.abs(disc.lap_mu(wave)).max()
     assert rel == pytest.approx((2 * np.pi / 48) ** 2 / 12, rel=0.01)
+
+
+def test_fem_with_the_consistent_mass_hands_over_the_lumped_operator_as_a_stand_in():
+    """The consistent mass's inverse is dense: its sparse Lmu is the lumped one, which is not its operator."""
+    raw = {**BOX, "fem": {"mass": "consistent"}}
+    disc = _disc("fem", raw)
+    Lmu, _ = disc.matrices()
+    v = np.random.default_rng(5).standard_normal(disc.n)
+    assert not disc.matrices_exact
+    assert np.abs(Lmu @ v - disc.lap_mu(v)).max() > 1e-3 * np.abs(disc.lap_mu(v)).max()

@@ -202,8 +202,27 @@ def test_the_jacobians_factorisation_solves_a_newton_update_the_resolvent_cannot
         return np.abs(x - s.exact).max() / np.abs(s.exact).max(), traj.factorisations
 
     assert error(None) == (pytest.approx(0.1, rel=0.5), 0)
-    err, factorisations = error(newton.Factorisation())
+    err, factorisations = error(newton.Factorisation(exact=True))
     assert factorisations == 1 and err < 1e-10
+
+
+def test_a_stale_factorisation_applied_in_mus_units_solves_the_next_jacobian_as_a_fresh_one_would():
+    """The recorded kT = 0.05 system, factorised at a D whose bulk nodes (D above the cap, 188 of 576, D up
+    to 1e10) each sit up to a factor 2 away (as between the steps of a deep quench): applied in mu's
+    units (``newton.Factorisation``), the stale factorisation preconditions J at the recorded D within
+    ``STALE_ITERATIONS`` to ``STALE_RTOL`` x the tolerance, and the update is the dense solve's to 1e-6,
+    with no new factorisation. Applied as it is (the ratio of the Lambdas left out), it falls short and
+    the Jacobian is factorised anew."""
+    s = _recorded_system("deep_quench_newton_system", **{"free_energy.kT": 0.05})
+    cap = newton.s_cap(s.model)
+    spread = np.exp(np.random.default_rng(0).uniform(-math.log(2), math.log(2), s.D.size))
+    lu = newton.Factorisation(exact=True)
+    lu.refresh(s.model.disc, s.a, s.h * s.model.fe.M, s.kh, np.where(s.D > cap, np.maximum(s.D * spread, cap), s.D),
+               cap, schemes.Trajectory())
+    traj = schemes.Trajectory()
+    x = newton.jacobian_solve(s.model, s.a, s.h, s.kh, s.D, s.rhs, traj, s.rtol, lu)
+    assert traj.factorisations == 0 and traj.krylov <= newton.STALE_ITERATIONS
+    assert np.abs(x - s.exact).max() <= 1e-6 * np.abs(s.exact).max()
 
 
 @pytest.mark.parametrize("spread", [0.5, 0.05])

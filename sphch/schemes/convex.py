@@ -93,7 +93,8 @@ class ConvexEuler:
         self.history: list[tuple[float, np.ndarray]] = []
         self._rate0 = None
         self._contraction = 1.0  # of the last Newton solve: lets the next one stop after one update
-        self._lu = newton.Factorisation() if model.disc.matrices is not None else None
+        disc = model.disc
+        self._lu = newton.Factorisation(disc.matrices_exact) if disc.matrices is not None else None
         self._floor_at = (None, 0.0)
 
     # -- shared pieces ------------------------------------------------------

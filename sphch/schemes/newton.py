@@ -67,8 +67,10 @@ KRYLOV_RESTART = 40
 REORTHOGONALISE = 0.1
 KRYLOV_CYCLES = 5
 MAX_NEWTON = 12
-# GMRES iterations a stale factorisation of the Jacobian may take before it is made anew
+# GMRES iterations a stale factorisation of the Jacobian may take before it is made anew, and its tolerance
+# against the one asked where the factorised matrices are the method's own (``Factorisation``)
 STALE_ITERATIONS = 20
+STALE_RTOL = 1e-3
 CAP_FACTOR = 1.0  # S is capped at CAP_FACTOR kappa lap_bound
 # Newton's contraction measured in mu above which, while the one in c is below it, the iteration turns to
 # the Jacobian's factorisation
@@ -322,19 +324,46 @@ def _gmres_checked(jac, pjac, prec, rhs, rtol, counts) -> tuple[np.ndarray, bool
 class Factorisation:
     """The last sparse LU of Newton's Jacobian in a run, J = a I - h M (Lmu D - kh Lmu Lc), from the
     method's ``matrices`` (so only for a method that offers them): J itself where they are the
-    method's operators, a sparse approximation where they are not. Kept between solves: a Jacobian
-    of an earlier step (another D, another step) still preconditions the next ones within
-    ``STALE_ITERATIONS`` GMRES iterations, until it does not and is made anew."""
+    method's operators (``matrices_exact``), a sparse approximation where they are not. Kept between
+    solves: a Jacobian of an earlier step (another D, another step) still preconditions the next ones
+    within ``STALE_ITERATIONS`` GMRES iterations, until it does not and is made anew.
 
-    def __init__(self):
-        self.solve = None
+    Where the matrices are the method's own, a fresh factorisation solves exactly and Newton converges
+    as exact Newton does; a stale one is held to that (``STALE_RTOL`` x the asked tolerance) and applied
+    in the chemical potential's units. With Lambda = max(D, cap) / cap the Jacobian of w = Lambda x,
+    J Lambda^-1, has bulk columns a cap / D - h M Lmu (cap - kh Lc cap / D), which hardly depend on D once
+    D is many times the cap, where J itself has h M Lmu D, and a bulk phase's D = kT / c moves by decades
+    between the steps of a deep quench. So J_new is preconditioned by Lambda_new^-1 (J_old Lambda_old^-1)^-1
+    = Lambda_new^-1 Lambda_old J_old^-1, exactly J_new^-1 for a fresh one. Unscaled, a stale factorisation
+    rarely met the tighter tolerance; at the asked one, Newton took twice the iterations (docs/schemes.md).
+    A stand-in solves to the asked tolerance only, fresh or stale, and is applied as it is: scaled, its
+    solves took more iterations, the fresh ones too."""
 
-    def refresh(self, disc, a: float, hM: float, kh: float, D, counts):
+    def __init__(self, exact: bool):
+        self.exact = exact
+        self._solve = None
+        self._weight = None   # max(D, cap) of the factorised Jacobian
+
+    @property
+    def made(self) -> bool:
+        return self._solve is not None
+
+    def refresh(self, disc, a: float, hM: float, kh: float, D, cap: float, counts):
         Lmu, LmuLc = disc.matrices()
         J = a * sparse.identity(disc.n, format="csc") - hM * (Lmu @ sparse.diags_array(D)) + (hM * kh) * LmuLc
-        self.solve = spla.splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A").solve
+        self._solve = spla.splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A").solve
+        self._weight = np.maximum(D, cap)
         counts.factorisations += 1
-        return self.solve
+
+    def gmres(self, jac, rhs, D, cap: float, rtol: float, counts, iterations: int = KRYLOV_RESTART * KRYLOV_CYCLES
+              ) -> tuple[np.ndarray, bool]:
+        """x with J x = rhs for the Jacobian ``jac`` at D, by GMRES preconditioned by the factorisation: x,
+        and whether it reached its tolerance (the class's docstring)."""
+        solve = self._solve
+        if not self.exact:
+            return _gmres(jac, rhs, solve, rtol, counts, iterations)
+        ratio = self._weight / np.maximum(D, cap)
+        return _gmres(jac, rhs, lambda r: solve(r) * ratio, STALE_RTOL * rtol, counts, iterations)
 
 
 def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, lam=None):
@@ -395,14 +424,13 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     except where a bulk phase's D exceeds ``LU_BULK`` x the cap: there the scaling hides the bulk's rows,
     and the residual of J is held to ``rtol`` too, as scipy's left-preconditioned GMRES does
     (``_gmres_checked``)."""
-    disc, jac = model.disc, None
-    if lu is not None and lu.solve is not None:
+    disc, jac, cap = model.disc, None, s_cap(model)
+    if lu is not None and lu.made:
         jac = operators(model, a, h, kh, D, counts)[0]
-        x, converged = _gmres(jac, rhs, lu.solve, rtol, counts, STALE_ITERATIONS)
+        x, converged = lu.gmres(jac, rhs, D, cap, rtol, counts, STALE_ITERATIONS)
     elif factorise and lu is not None:
         converged = False
     else:
-        cap = s_cap(model)
         jac, prec, pjac = operators(model, a, h, kh, D, counts, *_preconditioner(D, cap))
         if float(D.max()) > LU_BULK * cap:
             x, converged = _gmres_checked(jac, pjac, prec, rhs, rtol, counts)
@@ -411,7 +439,8 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     if converged or lu is None:
         return x
     jac = jac or operators(model, a, h, kh, D, counts)[0]
-    x, _ = _gmres(jac, rhs, lu.refresh(disc, a, h * model.fe.M, kh, D, counts), rtol, counts)
+    lu.refresh(disc, a, h * model.fe.M, kh, D, cap, counts)
+    x, _ = lu.gmres(jac, rhs, D, cap, rtol, counts)
     return x
 
 

@@ -13,11 +13,13 @@ export OPENBLAS_NUM_THREADS ?= 1
 
 .PHONY: study study-full test bench slow clean
 
+# --no-compile: pip byte-compiles every module it installs, three quarters of the install's time;
+# Python compiles the few a run imports when it first imports them
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (set PYTHON=...)"; exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet --no-compile -e '.[test]'
 	touch $(STAMP)
 
 # Computes only the runs the store under $(REPORTS)/store lacks, then rewrites the pages whose

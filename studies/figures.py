@@ -33,7 +33,9 @@ def png(fig) -> str:
     for inspect in INSPECTORS:
         inspect(fig)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
+    # the layout keeps every text inside the figure (figcheck checks it), so the figure is saved as laid
+    # out: bbox_inches="tight" would draw it once more to measure what it holds
+    fig.savefig(buf, format="png", dpi=DPI)
     plt.close(fig)
     return base64.b64encode(buf.getvalue()).decode()
 

@@ -171,7 +171,9 @@ def write_result(out: Path, summary: dict, fields: dict) -> None:
     import io
 
     buf = io.BytesIO()
-    np.savez_compressed(buf, **fields)
+    # uncompressed: deflate shrinks these float64 fields by a tenth, at 16 CPU-s of the main process
+    # over a cold make study's 507 runs (0.2 s without it)
+    np.savez(buf, **fields)
     blob = buf.getvalue()
     atomic_write(out / "fields.npz", blob)
     summary = dict(summary, fields_sha256=hashlib.sha256(blob).hexdigest())

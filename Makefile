@@ -13,7 +13,7 @@ export OPENBLAS_NUM_THREADS ?= 1
 
 .PHONY: study study-full test bench slow clean
 
-# --no-compile: pip byte-compiles every module it installs, three quarters of the install's time;
+# --no-compile: pip byte-compiles every module it installs, most of the install's time;
 # Python compiles the few a run imports when it first imports them
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (set PYTHON=...)"; exit 1; }

@@ -171,8 +171,8 @@ def write_result(out: Path, summary: dict, fields: dict) -> None:
     import io
 
     buf = io.BytesIO()
-    # uncompressed: deflate shrinks these float64 fields by a tenth, at 16 CPU-s of the main process
-    # over a cold make study's 507 runs (0.2 s without it)
+    # uncompressed: deflate shrinks float64 fields by about a tenth, and in a study it runs in the main
+    # process, on the cores the workers use (docs/known-limits.md has the numbers)
     np.savez(buf, **fields)
     blob = buf.getvalue()
     atomic_write(out / "fields.npz", blob)

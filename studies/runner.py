@@ -19,6 +19,8 @@ from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from typing import Iterable
 
+from distributed import WorkerPlugin
+from distributed.core import Status
 from tqdm import tqdm
 
 from .store import Store
@@ -43,6 +45,23 @@ LOCAL_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.admin
                  "distributed.worker.memory.monitor-interval": "1s"}
 
 
+class QuietClose(WorkerPlugin):
+    """A worker plugin against a race in distributed's ``Worker.close`` (dask/distributed issue 7105):
+    close stops the heartbeat's timer but not a heartbeat already in flight, then closes the
+    connection that heartbeat waits on, which logs "Failed to communicate with scheduler during
+    heartbeat" with two tracebacks after every result is in. This drops that one record once its
+    worker is closing; a heartbeat that fails while the worker runs is still logged."""
+
+    name = "sphch-quiet-close"
+    HEARTBEAT = "Failed to communicate with scheduler during heartbeat"
+
+    def setup(self, worker) -> None:
+        closing = {Status.closing, Status.closing_gracefully, Status.closed}
+        # not removed in teardown: close tears the plugins down before the race
+        logging.getLogger("distributed.worker").addFilter(
+            lambda r: not (worker.status in closing and r.getMessage().startswith(self.HEARTBEAT)))
+
+
 @contextmanager
 def _client(scheduler: str | None, workers: int | None):
     import dask
@@ -57,7 +76,7 @@ def _client(scheduler: str | None, workers: int | None):
     with dask.config.set(LOCAL_CLUSTER), \
             LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                          dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                         silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+                         silence_logs=logging.ERROR, plugins=(QuietClose(),)) as cluster, Client(cluster) as client:
         yield client
 
 

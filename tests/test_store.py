@@ -189,6 +189,32 @@ def test_the_cluster_a_study_starts_runs_its_workers_without_the_profiler():
     assert not got["distributed.worker.profile.enabled"]
 
 
+def test_a_closing_worker_drops_only_the_heartbeat_race_record(monkeypatch):
+    """The local cluster's workers carry QuietClose; it drops the heartbeat failure once its worker is
+    closing (distributed's close races an in-flight heartbeat) and lets every other record through."""
+    import logging
+    from types import SimpleNamespace
+
+    from distributed.core import Status
+
+    import studies.runner as runner
+
+    with runner._client(None, 1) as client:
+        assert list(client.run(lambda dask_worker: runner.QuietClose.name in dask_worker.plugins).values()) == [True]
+    log = logging.getLogger("distributed.worker")
+    monkeypatch.setattr(log, "filters", [])
+    worker = SimpleNamespace(status=Status.running)
+    runner.QuietClose().setup(worker)
+
+    def kept(msg: str) -> bool:
+        return bool(log.filter(log.makeRecord(log.name, logging.ERROR, __file__, 0, msg, (), None)))
+
+    heartbeat = "Failed to communicate with scheduler during heartbeat."
+    assert kept(heartbeat) and kept("Worker stream died during communication")
+    for worker.status in (Status.closing, Status.closing_gracefully, Status.closed):
+        assert not kept(heartbeat) and kept("Worker stream died during communication")
+
+
 def test_a_study_runs_on_an_existing_scheduler(tmp_path):
     from dask.distributed import LocalCluster
 

@@ -46,7 +46,7 @@ LOCAL_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.admin
 
 
 class QuietClose(WorkerPlugin):
-    """A worker plugin against a race in distributed's ``Worker.close`` (dask/distributed issue 7105):
+    """A worker plugin against a race in distributed's ``Worker.close``, known upstream and still open:
     close stops the heartbeat's timer but not a heartbeat already in flight, then closes the
     connection that heartbeat waits on, which logs "Failed to communicate with scheduler during
     heartbeat" with two tracebacks after every result is in. This drops that one record once its

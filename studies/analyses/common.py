@@ -62,6 +62,27 @@ def aligned(a: Run, b: Run, name: str, window=None) -> tuple[np.ndarray, np.ndar
     return ta[ia], va[ia], vb[ib]
 
 
+def field_error(run: Run, ref: Run, t_from: float, t_to: float = math.inf) -> float:
+    """max over the shared outputs t_from <= t <= t_to of ||c - c_ref||_2 / ||c_ref - mean c_ref||_2
+    (the same sample grid); NaN where there is none."""
+    if not (run.has_data and ref.has_data):
+        return math.nan
+    ta, tb = np.asarray(run.summary["times"]), np.asarray(ref.summary["times"])
+    ca, cb = run.arrays.get("c"), ref.arrays.get("c")
+    if ca is None or cb is None or ca.shape[1:] != cb.shape[1:]:
+        return math.nan
+    worst = math.nan
+    for i, t in enumerate(ta):
+        j = np.flatnonzero(np.isclose(tb, t, rtol=1e-9))
+        if not t_from <= t <= t_to or not j.size or i >= len(ca) or j[0] >= len(cb):
+            continue
+        scale = np.linalg.norm(cb[j[0]] - cb[j[0]].mean())
+        if scale > 0:
+            e = float(np.linalg.norm(ca[i] - cb[j[0]]) / scale)
+            worst = e if math.isnan(worst) else max(worst, e)
+    return worst
+
+
 def separation_time(run: Run, level: float) -> float:
     """The first time max c - min c reaches ``level``, linear between outputs (NaN if it never does)."""
     t, hi = series(run, "c_max")

@@ -24,7 +24,7 @@ from .. import conclusions as say
 from .. import figures
 from .. import time_error
 from ..page import Conclusion, Figure, Page, Section, Table, quantities
-from .common import aligned, coords, distance_time_error, label, row, status_notes
+from .common import aligned, coords, distance_time_error, field_error, label, row, status_notes
 
 
 def _pairs(v):
@@ -44,26 +44,6 @@ RESOLUTION_KEYS = ("domain.spacing",)  # a competitor's own ladder too: the conc
 # a relative field error of 1 is as far from the reference as the field's own spread: such a run has not
 # followed the dynamics at all, so being the cheapest of those says nothing about accuracy
 USEFUL = 1.0
-
-
-def field_error(run, ref, t_from: float) -> float:
-    """max over shared outputs t >= t_from of ||c - c_ref||_2 / ||c_ref - mean c_ref||_2."""
-    if not (run.has_data and ref.has_data):
-        return math.nan
-    ta, tb = np.asarray(run.summary["times"]), np.asarray(ref.summary["times"])
-    ca, cb = run.arrays.get("c"), ref.arrays.get("c")
-    if ca is None or cb is None or ca.shape[1:] != cb.shape[1:]:
-        return math.nan
-    worst = math.nan
-    for i, t in enumerate(ta):
-        j = np.flatnonzero(np.isclose(tb, t, rtol=1e-9))
-        if t < t_from or not j.size or i >= len(ca) or j[0] >= len(cb):
-            continue
-        scale = np.linalg.norm(cb[j[0]] - cb[j[0]].mean())
-        if scale > 0:
-            e = float(np.linalg.norm(ca[i] - cb[j[0]]) / scale)
-            worst = e if math.isnan(worst) else max(worst, e)
-    return worst
 
 
 def omega_error(run, ref, t_from: float) -> float:

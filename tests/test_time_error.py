@@ -183,3 +183,20 @@ def test_a_rerun_that_is_another_ladder_point_is_that_run(tmp_path):
     # 1e-5 x 0.1 is 1.0000000000000002e-06 in floating point: rounded, it is the 1e-6 run
     assert reruns[("fd", 1e-5)] == runs[("fd", 1e-6)] and reruns[("spectral", 1e-5)] == runs[("spectral", 1e-6)]
     assert reruns[("fd", 1e-6)] not in runs.values()
+
+
+def test_the_field_distance_is_the_largest_relative_l2_over_the_window_and_nothing_outside_it():
+    """``common.field_error`` (time-accuracy's path, work-precision's field error): a run that is the
+    reference plus e_k times the reference's own deviation at output k is e_k away there, exactly;
+    outputs outside [t_from, t_to], or that the reference lacks, do not count."""
+    from studies.analyses.common import field_error
+
+    x = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
+    ref_c = np.array([0.4 + 0.3 * np.cos(k * x) for k in (1, 2, 3, 4, 5)])
+    scale = np.array([0.5, 0.02, 0.03, 0.9, 2.0])
+    run_c = ref_c + scale[:, None] * (ref_c - ref_c.mean(axis=1, keepdims=True))
+    ref = SimpleNamespace(has_data=True, summary={"times": [10.0, 20.0, 30.0, 40.0]}, arrays={"c": ref_c[:4]})
+    run = SimpleNamespace(has_data=True, summary={"times": [10.0, 20.0, 30.0, 40.0, 45.0]}, arrays={"c": run_c})
+    assert field_error(run, ref, 15.0, 35.0) == pytest.approx(0.03, rel=1e-12)
+    assert field_error(run, ref, 0.0) == pytest.approx(0.9, rel=1e-12)  # 45 has no reference output
+    assert math.isnan(field_error(run, ref, 31.0, 39.0))

@@ -9,9 +9,10 @@ the same task with ``time.tolerance`` (``time.dt`` for explicit Euler) multiplie
 
 The time error of a quantity Q computed from runs is |Q(the runs) - Q(their tight reruns)|; of a
 distance between a run and a reference it is the distance of each run to its own tight rerun,
-summed (the triangle inequality bounds the change of the distance by it). With the default
-scheme's global error about proportional to the tolerance (slope 0.6-0.8, docs/schemes.md), a
-rerun at a tenth of it leaves 16-25 % of the default's time error in the estimate.
+summed (the triangle inequality bounds the change of the distance by it). Either difference is
+divided by 1 - factor^SLOPE_MIN (``extrapolated``): the rerun keeps its own time error, which
+with a global error proportional to tolerance^p is factor^p of the run's, and the least slope p
+measured makes the division the largest.
 
 A quantity whose time error is not below a third of its value is *time-dominated*: the number is
 the time scheme's, not a method difference. ``verdict`` says which, ``fields`` gives the two
@@ -29,6 +30,9 @@ from sphch import scene as scenes
 from sphch.validation import Key
 
 LABEL = "time_rerun"  # the label of a tight rerun: its factor
+# the least slope of the default scheme's global error against its tolerance that the tests allow
+# (docs/studies.md#time-error)
+SLOPE_MIN = 0.8
 RATIO = 3.0           # the time error must be below value / RATIO
 RESOLVED, DOMINATED, NOT_MEASURED = "resolved", "time-dominated", "not measured"
 SIMULATE = "studies.tasks.simulation:simulate"
@@ -81,6 +85,14 @@ def reruns(tasks, option: dict, group_names: list[str]) -> list:
 
 def is_rerun(task) -> bool:
     return LABEL in task.labels
+
+
+def extrapolated(difference, rerun):
+    """The time error of a run from its ``difference`` to its tight ``rerun``: the difference is
+    (1 - f^p) of the run's own time error (f the rerun's factor, p the slope of the global error
+    against the tolerance), so it is divided by that at p = ``SLOPE_MIN``; a steeper slope makes the
+    estimate larger than the true error, never smaller. An array divides element by element."""
+    return difference / (1.0 - float(rerun.labels[LABEL]) ** SLOPE_MIN)
 
 
 def pair_key(labels: dict) -> tuple:

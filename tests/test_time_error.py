@@ -23,6 +23,8 @@ from studies.spec import Gate
 from .conftest import write_spec
 
 TIMES = [0.0, 100.0, 200.0, 300.0, 400.0]
+# a rerun at a tenth keeps 0.1^p of the run's time error: its difference is divided by 1 - 0.1^p
+AT_A_TENTH = 1.0 / (1.0 - 0.1 ** time_error.SLOPE_MIN)
 REF_OMEGA = np.array([0.0, 400.0, 300.0, 250.0, 200.0])
 
 
@@ -56,9 +58,9 @@ def epsilon_page(rel, tight_rel):
 
 
 def test_an_epsilon_the_time_error_dominates_is_marked_and_fails_its_gate_though_inside_the_bound():
-    # epsilon 1e-4 against fd; the tight reruns give 4e-6: the time error 9.6e-5 is most of it
+    # epsilon 1e-4 against fd; the tight reruns give 4e-6: the time error, 9.6e-5 extrapolated, is all of it
     q, rows, section = epsilon_page(0.01, 0.002)
-    assert q["value"] == pytest.approx(1e-4) and q["time_error"] == pytest.approx(1e-4 - 4e-6)
+    assert q["value"] == pytest.approx(1e-4) and q["time_error"] == pytest.approx((1e-4 - 4e-6) * AT_A_TENTH)
     assert q["time_verdict"] == time_error.DOMINATED
     [g] = gate_eval.evaluate([GATE], quantities(rows), tier="full")
     assert g["margin"] > 0 and g["status"] == "fail" and g["note"].startswith(time_error.DOMINATED)
@@ -70,9 +72,10 @@ def test_an_epsilon_the_time_error_dominates_is_marked_and_fails_its_gate_though
 
 
 def test_an_epsilon_above_its_time_error_is_a_method_difference_and_its_gate_passes():
-    # the tight reruns give (0.0099)^2 = 9.8e-5: the time error 2e-6 is far below a third of 1e-4
+    # the tight reruns give (0.0099)^2 = 9.8e-5: the time error, 2e-6 extrapolated, is far below a third of 1e-4
     q, rows, _ = epsilon_page(0.01, 0.0099)
-    assert q["time_error"] == pytest.approx(1e-4 - 0.0099 ** 2) and q["time_verdict"] == time_error.RESOLVED
+    assert q["time_error"] == pytest.approx((1e-4 - 0.0099 ** 2) * AT_A_TENTH)
+    assert q["time_verdict"] == time_error.RESOLVED
     [g] = gate_eval.evaluate([GATE], quantities(rows), tier="full")
     assert g["status"] == "pass" and g["note"] == ""
 
@@ -95,6 +98,20 @@ def test_rows_without_a_time_error_are_gated_on_their_value_alone():
     assert g["status"] == "pass"
 
 
+@pytest.mark.parametrize("slope", [time_error.SLOPE_MIN, 0.8, 1.0])
+@pytest.mark.parametrize("factor", [0.1, 0.25])
+def test_the_extrapolated_time_error_is_the_true_one_at_the_least_slope_and_not_below_it_at_steeper_ones(
+        slope, factor):
+    # a global error C tol^p: the run at tol is C tol^p off, its rerun C (f tol)^p
+    C, tol = 3.0, 1e-3
+    true, difference = C * tol ** slope, C * tol ** slope * (1.0 - factor ** slope)
+    got = time_error.extrapolated(difference, SimpleNamespace(labels={time_error.LABEL: factor}))
+    if slope == time_error.SLOPE_MIN:
+        assert got == pytest.approx(true)
+    else:
+        assert true <= got <= true / (1.0 - factor ** time_error.SLOPE_MIN)
+
+
 def test_the_verdict_is_a_third_of_the_value():
     assert time_error.verdict(0.3, 0.0999) == time_error.RESOLVED
     assert time_error.verdict(0.3, 0.1) == time_error.DOMINATED
@@ -105,11 +122,11 @@ def test_the_verdict_is_a_third_of_the_value():
 
 def test_the_time_error_of_a_distance_sums_each_runs_distance_to_its_rerun():
     a, ref = SimpleNamespace(name="a", has_data=True), SimpleNamespace(name="ref", has_data=True)
-    tight = {"a": SimpleNamespace(name="a'", has_data=True), "ref": SimpleNamespace(name="ref'", has_data=True)}
+    tight = {n: SimpleNamespace(name=f"{n}'", has_data=True, labels={time_error.LABEL: 0.1}) for n in ("a", "ref")}
     results = SimpleNamespace(rerun=lambda r: tight.get(r.name))
-    dist = {("a", "a'"): 0.02, ("ref", "ref'"): 0.005}
+    dist = {("a", "a'"): 0.015, ("ref", "ref'"): 0.004}
     got = distance_time_error(results, [a, ref], 0.1, lambda x, y: dist[(x.name, y.name)])
-    assert got == {"time_error": pytest.approx(0.025), "time_verdict": time_error.RESOLVED}
+    assert got == {"time_error": pytest.approx(0.019 * AT_A_TENTH), "time_verdict": time_error.RESOLVED}
     assert distance_time_error(results, [a, ref], 0.07, lambda x, y: dist[(x.name, y.name)])["time_verdict"] \
         == time_error.DOMINATED
     assert distance_time_error(SimpleNamespace(rerun=lambda r: None), [a, ref], 0.1, None) == {}

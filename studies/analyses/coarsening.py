@@ -287,7 +287,8 @@ def _epsilon_section(results, runs, reference, window, eps_window, rows) -> Sect
 
 def _epsilon_with_time_error(results, run, ref, name, window):
     """epsilon(t) of ``run`` against ``ref`` and its time error at each time, |epsilon - epsilon of the
-    tight reruns| (None where the study has no reruns; NaN where a rerun lacks that time)."""
+    tight reruns| extrapolated for their own (None where the study has no reruns; NaN where a rerun lacks
+    that time)."""
     t, a, b = aligned(run, ref, name, window)
     eps = metrics.epsilon(a, b)
     tight, tight_ref = results.rerun(run), results.rerun(ref)
@@ -300,7 +301,7 @@ def _epsilon_with_time_error(results, run, ref, name, window):
             j = np.flatnonzero(np.isclose(tt, x, rtol=1e-9))
             if j.size:
                 err[i] = abs(eps[i] - metrics.epsilon(ta[j[:1]], tb[j[:1]])[0])
-    return t, eps, err
+    return t, eps, time_error.extrapolated(err, tight or tight_ref)
 
 
 # what each ensemble member contributes: quantity -> the series it is measured on (None: not a fit)
@@ -371,7 +372,8 @@ def _ensemble_time_error(results, e, refs, window, eps_window) -> dict:
             return {q: time_error.fields(math.nan, math.nan) for q in MEMBER}
         own = _member(twin, ref_twin, window, eps_window)
         other = _member(tight, tight_ref or ref_twin, window, eps_window)
-        return {q: time_error.fields(own[q], abs(own[q] - other[q])) for q in MEMBER}
+        return {q: time_error.fields(own[q], time_error.extrapolated(abs(own[q] - other[q]), tight))
+                for q in MEMBER}
     return {}
 
 

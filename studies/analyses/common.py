@@ -146,7 +146,8 @@ def health_table(runs: list[Run], omit: tuple[str, ...] = ()):
 
 
 def recomputed_time_error(results, runs: list[Run], value: float, measure) -> dict:
-    """The time-error columns of ``value = measure(*runs)``: |value - measure(the tight reruns)|.
+    """The time-error columns of ``value = measure(*runs)``: |value - measure(the tight reruns)|,
+    extrapolated for the reruns' own time error (``time_error.extrapolated``).
 
     A run without a tight rerun stands for itself; {} when none of the runs has one (the study asked
     for none); a time error that cannot be measured (a rerun without data) is NaN, "not measured".
@@ -156,20 +157,22 @@ def recomputed_time_error(results, runs: list[Run], value: float, measure) -> di
         return {}
     if any(t is not None and not t.has_data for t in tight):
         return time_error.fields(value, math.nan)
-    return time_error.fields(value, abs(value - measure(*[t or r for t, r in zip(tight, runs)])))
+    difference = abs(value - measure(*[t or r for t, r in zip(tight, runs)]))
+    return time_error.fields(value, time_error.extrapolated(difference, next(t for t in tight if t is not None)))
 
 
 def distance_time_error(results, runs: list[Run], value: float, distance) -> dict:
     """The time-error columns of a distance ``value`` between runs: the sum over the runs of the distance
-    of each to its own tight rerun, which bounds how far the time error can move ``value`` (the
-    triangle inequality). {} when none of the runs has a rerun; NaN when a rerun has no data."""
+    of each to its own tight rerun, extrapolated for the rerun's own time error, which bounds how far the
+    time error can move ``value`` (the triangle inequality). {} when none of the runs has a rerun; NaN
+    when a rerun has no data."""
     pairs = [(r, results.rerun(r)) for r in runs]
     pairs = [(r, t) for r, t in pairs if t is not None]
     if not pairs:
         return {}
     if any(not (r.has_data and t.has_data) for r, t in pairs):
         return time_error.fields(value, math.nan)
-    return time_error.fields(value, sum(distance(r, t) for r, t in pairs))
+    return time_error.fields(value, sum(time_error.extrapolated(distance(r, t), t) for r, t in pairs))
 
 
 def orders(h, e, tol: float, floor=0.0) -> dict:

@@ -207,7 +207,8 @@ def _points(results, s: Series, ref, opts, x) -> list[dict]:
                 point[f"{m}_shift"] = None
                 continue
             here = own[runs.index(timed)][m]
-            point[f"{m}_shift"] = errors(results.rerun(timed), tight_ref or ref, opts)[m] - here
+            tight = results.rerun(timed)
+            point[f"{m}_shift"] = time_error.extrapolated(errors(tight, tight_ref or ref, opts)[m] - here, tight)
         out.append(point)
     return out
 

@@ -14,6 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from studies import time_error
 from studies.analyses import solution
 
 SCENES = Path(__file__).resolve().parent.parent / "studies" / "scenes"
@@ -120,12 +121,14 @@ def test_a_mean_over_seeds_takes_its_time_error_from_the_member_with_a_rerun(on_
     base = _crossing(44.0, 1.0)
     a = _run(t_sep=44.0 + 0.01 * base, seed=1)           # separation error 0.01
     b = _run(t_sep=44.0 + 0.02 * base, seed=2)           # 0.02
-    tight_a = _run(t_sep=44.0 + 0.011 * base, seed=1)    # its rerun: 0.011
+    tight_a = _run(t_sep=44.0 + 0.011 * base, seed=1)    # its rerun at a quarter of the tolerance: 0.011
+    tight_a.labels[time_error.LABEL] = 0.25
     results = _Results([ref, a, b], {id(a): tight_a})
     s = solution.Series("disorder", "sph", "brookshaw", 0.1, (a, b))
     (point,) = solution._points(results, s, ref, OPTS, solution._n)
     assert point["seeds"] == 2 and point["separation"] == pytest.approx(0.015, rel=1e-3)
-    assert point["separation_shift"] == pytest.approx(0.001, rel=1e-3)
+    # the difference 0.001, extrapolated for the rerun's own time error
+    assert point["separation_shift"] == pytest.approx(0.001 / (1 - 0.25 ** time_error.SLOPE_MIN), rel=1e-3)
     # without any rerun a series carries no time error at all (the study did not ask for one)
     (bare,) = solution._points(_Results([ref, a, b], {}), s, ref, OPTS, solution._n)
     assert bare["separation_shift"] is None

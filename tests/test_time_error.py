@@ -127,7 +127,7 @@ def test_the_time_error_of_a_distance_sums_each_runs_distance_to_its_rerun():
     dist = {("a", "a'"): 0.015, ("ref", "ref'"): 0.004}
     got = distance_time_error(results, [a, ref], 0.1, lambda x, y: dist[(x.name, y.name)])
     assert got == {"time_error": pytest.approx(0.019 * AT_A_TENTH), "time_verdict": time_error.RESOLVED}
-    assert distance_time_error(results, [a, ref], 0.07, lambda x, y: dist[(x.name, y.name)])["time_verdict"] \
+    assert distance_time_error(results, [a, ref], 0.06, lambda x, y: dist[(x.name, y.name)])["time_verdict"] \
         == time_error.DOMINATED
     assert distance_time_error(SimpleNamespace(rerun=lambda r: None), [a, ref], 0.1, None) == {}
 

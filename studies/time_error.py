@@ -12,7 +12,7 @@ distance between a run and a reference it is the distance of each run to its own
 summed (the triangle inequality bounds the change of the distance by it). Either difference is
 divided by 1 - factor^SLOPE_MIN (``extrapolated``): the rerun keeps its own time error, which
 with a global error proportional to tolerance^p is factor^p of the run's, and the least slope p
-measured makes the division the largest.
+the tests allow the default scheme makes the division the largest.
 
 A quantity whose time error is not below a third of its value is *time-dominated*: the number is
 the time scheme's, not a method difference. ``verdict`` says which, ``fields`` gives the two

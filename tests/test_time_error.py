@@ -98,7 +98,7 @@ def test_rows_without_a_time_error_are_gated_on_their_value_alone():
     assert g["status"] == "pass"
 
 
-@pytest.mark.parametrize("slope", [time_error.SLOPE_MIN, 0.8, 1.0])
+@pytest.mark.parametrize("slope", [time_error.SLOPE_MIN, 1.0, 1.2])
 @pytest.mark.parametrize("factor", [0.1, 0.25])
 def test_the_extrapolated_time_error_is_the_true_one_at_the_least_slope_and_not_below_it_at_steeper_ones(
         slope, factor):

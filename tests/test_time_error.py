@@ -217,3 +217,55 @@ def test_the_field_distance_is_the_largest_relative_l2_over_the_window_and_nothi
     assert field_error(run, ref, 15.0, 35.0) == pytest.approx(0.03, rel=1e-12)
     assert field_error(run, ref, 0.0) == pytest.approx(0.9, rel=1e-12)  # 45 has no reference output
     assert math.isnan(field_error(run, ref, 31.0, 39.0))
+
+
+def test_the_epsilon_band_is_the_extrapolated_difference_to_the_reruns_at_every_time():
+    # spectral (1 + 0.01) fd at every output, its rerun (1 + 0.002) fd's: epsilon 1e-4 against 4e-6 throughout
+    _, _, section = epsilon_page(0.01, 0.002)
+    data = section.figures[0].data
+    assert list(data["t"]) == [100.0, 200.0, 300.0, 400.0]
+    assert np.allclose(data["epsilon"], 1e-4, rtol=1e-12)
+    assert np.allclose(data["time_error"], (1e-4 - 4e-6) * AT_A_TENTH, rtol=1e-12)
+
+
+OUTPUTS = np.geomspace(20.0, 30000.0, 25)
+
+
+def coarsening_member(method, seed, exponent, t_sep, key=None, **labels):
+    """An ensemble member with exact laws: Omega = 1e4 t^exponent both ways, l = 2 t^-exponent, and a spread
+    max c - min c = t / (2 t_sep), linear, so that it reaches 0.5 at t_sep exactly."""
+    spread = OUTPUTS / (2.0 * t_sep)
+    summary = {"status": "ok", "times": list(OUTPUTS), "omega_contour": list(1e4 * OUTPUTS ** exponent),
+               "omega_canny": list(1e4 * OUTPUTS ** exponent), "length_sk": list(2.0 * OUTPUTS ** -exponent),
+               "c_max": list(0.5 + spread / 2), "c_min": list(0.5 - spread / 2)}
+    return SimpleNamespace(labels={"group": "ensemble", "method": method, "scene": "paper_periodic",
+                                   "initial.seed": seed, **labels},
+                           method=method, summary=summary,
+                           scene={"initial": {"seed": seed}, "domain": {"size": [100, 100]}},
+                           task=SimpleNamespace(key=key or f"{method}{seed}"), ok=True, pending=False, has_data=True)
+
+
+def test_an_ensembles_time_error_is_its_twins_difference_to_the_rerun_extrapolated():
+    """The member of seed 1 is also the study's single run, rerun at a quarter: the ensemble's time error is the
+    twin's quantity against its rerun's (fd's paired quantities against fd's rerun), extrapolated."""
+    from studies.ensemble import Ensemble
+
+    fd = [coarsening_member("fd", s, -0.29, 1000.0) for s in (1, 2)]
+    spectral = [coarsening_member("spectral", 1, -0.30, 1000.0), coarsening_member("spectral", 2, -0.31, 990.0)]
+    tight = {id(fd[0]): coarsening_member("fd", 1, -0.29, 1000.0, key="fd1'", time_rerun=0.25),
+             id(spectral[0]): coarsening_member("spectral", 1, -0.302, 1002.0, key="spectral1'", time_rerun=0.25)}
+    results = SimpleNamespace(runs=fd + spectral, rerun=lambda r: tight.get(id(r)))
+    refs = {coarsening._noise(r): r for r in fd}
+    e = Ensemble({"group": "ensemble", "method": "spectral", "scene": "paper_periodic"}, tuple(spectral))
+    got = coarsening._ensemble_time_error(results, e, refs, (500.0, 30000.0), (500.0, 6000.0))
+    at_a_quarter = 1.0 / (1.0 - 0.25 ** time_error.SLOPE_MIN)
+    for q in ("exponent_contour", "exponent_canny", "exponent_length"):
+        assert got[q]["time_error"] == pytest.approx(0.002 * at_a_quarter, rel=1e-9)
+    assert got["t_sep"]["time_error"] == pytest.approx(2.0 * at_a_quarter, rel=1e-6)
+    assert got["t_sep_difference"]["time_error"] == pytest.approx(0.002 * at_a_quarter, rel=1e-6)
+    # epsilon against fd is (t^-0.01 - 1)^2, the rerun's (t^-0.012 - 1)^2: both largest at the window's last output
+    last = OUTPUTS[OUTPUTS <= 6000.0].max()
+    eps, eps_rerun = (last ** -0.01 - 1.0) ** 2, (last ** -0.012 - 1.0) ** 2
+    assert got["max_epsilon_contour"]["time_error"] == pytest.approx((eps_rerun - eps) * at_a_quarter, rel=1e-9)
+    without = SimpleNamespace(runs=results.runs, rerun=lambda r: None)
+    assert coarsening._ensemble_time_error(without, e, refs, (500.0, 30000.0), (500.0, 6000.0)) == {}

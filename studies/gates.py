@@ -42,7 +42,7 @@ def evaluate(gates, quantities: pd.DataFrame, tier: str) -> list[dict]:
 def _one(g: Gate, q: pd.DataFrame) -> dict:
     out = {"name": g.name, "kind": g.kind, "quantity": g.quantity, "where": g.where, "op": g.op, "bound": g.bound,
            "tol": g.tol, "value": math.nan, "margin": math.nan, "time_error": math.nan, "status": "fail",
-           "note": ""}
+           "note": "", "basis": g.basis or ""}
     rows = q[q["quantity"] == g.quantity] if not q.empty else q
     for k, v in g.where.items():
         rows = rows[rows[k] == v] if k in rows.columns else rows.iloc[0:0]

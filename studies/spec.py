@@ -163,6 +163,8 @@ GATE = {
     "tol": Key((int, float), None, "the half-width of 'within'", in_range(0, None)),
     "mode": Key((str, list), "both", "the tier the gate applies to ('full', 'reduced', 'large', or 'both': every "
                 "tier), or a list of tiers, e.g. ['full', 'large']", _mode),
+    "basis": Key(str, None, "where the bound comes from, shown under the gate's name: the value measured, with "
+                 "its spread and the commit it was measured at, or the closed form or invariant it holds to", None),
 }
 REDUCED = {
     "set": Key(dict, {}, "scene overrides applied to every group after its own", _dotted),
@@ -192,6 +194,7 @@ class Gate:
     bound: float
     tol: float | None
     mode: tuple[str, ...]   # the tiers it applies to
+    basis: str | None = None  # where the bound comes from (GATE["basis"])
 
 
 @dataclass(frozen=True)
@@ -307,7 +310,7 @@ def _gate(i: int, raw: dict) -> Gate:
     if not all(isinstance(v, (str, int, float, bool)) for v in g["where"].values()):
         raise SpecError(f"gates[{i}].where = {g['where']!r}: allowed are labels with scalar values")
     return Gate(g["name"], g["kind"], g["quantity"], g["where"], g["reduce"], g["op"], float(g["bound"]),
-                None if g["tol"] is None else float(g["tol"]), gate_tiers(g["mode"]))
+                None if g["tol"] is None else float(g["tol"]), gate_tiers(g["mode"]), g["basis"])
 
 
 def analysis_quantities(analysis: str) -> frozenset:

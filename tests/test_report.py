@@ -132,13 +132,14 @@ def _runs() -> pd.DataFrame:
 
 def test_a_page_is_self_contained_and_says_where_it_came_from(tmp_path):
     gates = [{"name": "g", "quantity": "exponent", "where": {"method": "x"}, "op": "within", "bound": -1 / 3,
-              "tol": 0.05, "value": -0.3, "margin": 0.05 - abs(-0.3 + 1 / 3), "status": "pass", "note": ""}]
+              "tol": 0.05, "value": -0.3, "margin": 0.05 - abs(-0.3 + 1 / 3), "status": "pass", "note": "",
+              "basis": "theory -1/3; measured -0.300 +- 0.028 at abc1234"}]
     meta = report.write_study(tmp_path, _study(tmp_path), _page(), gates, _runs(), digest="d")
     html = (tmp_path / "demo.html").read_text()
     assert external_links(html) == []
     assert html.count("data:image/png;base64,") == 1
     for expected in ("git ", "solver source", "machine", "numpy", "within -0.333333 ± 0.05", "0.01667",
-                     "diverged at t = 12: c left (0, 1)", "46"):
+                     "diverged at t = 12: c left (0, 1)", "46", "measured -0.300 +- 0.028 at abc1234"):
         assert expected in html, expected
     assert meta["counts"] == {"ok": 1, "diverged": 1} and meta["gate_counts"] == {"pass": 1}
     assert math.isclose(meta["wall_s"], 2.0) and meta["cost_s"] == 0.0  # no cpu_time_s column: nothing measured

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+import shutil
 import subprocess
 import sys
 
@@ -220,6 +222,27 @@ def test_every_gate_quantity_of_the_shipped_specs_is_declared_by_its_analysis():
         known = specs.analysis_quantities(study.analysis)
         assert {g.quantity for g in study.gates} <= known, p.stem
         assert {g.kind for g in study.gates} <= {"accuracy", "invariant"}
+
+
+COMMIT = re.compile(r"\b[0-9a-f]{7,40}\b")
+
+
+def _is_commit(token: str) -> bool:
+    return subprocess.run(["git", "cat-file", "-e", f"{token}^{{commit}}"], cwd=specs.SPECS,
+                          capture_output=True).returncode == 0
+
+
+def test_every_shipped_gate_says_where_its_bound_comes_from_and_an_accuracy_bound_names_its_commit():
+    """A bound is the measured value and its spread, or a closed form or invariant (docs/spec-keys.md): the
+    spec's ``basis`` says which, and an accuracy gate's names the commit it was measured at."""
+    has_git = shutil.which("git") is not None and _is_commit("HEAD")
+    for p in specs.shipped():
+        for g in specs.load(p, tier="large").gates + specs.load(p).gates + specs.load(p, reduced=True).gates:
+            assert g.basis, f"{p.stem}: {g.name}"
+            if g.kind == "accuracy":
+                tokens = COMMIT.findall(g.basis)
+                assert tokens, f"{p.stem}: {g.name}: no commit in {g.basis!r}"
+                assert not has_git or any(_is_commit(t) for t in tokens), f"{p.stem}: {g.name}: {tokens}"
 
 
 def test_a_failed_gate_makes_the_study_command_exit_1_and_print_it_last(tmp_path):

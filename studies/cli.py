@@ -57,7 +57,8 @@ def _report_failed(out: Path, names: list[str]) -> int:
         for g in json.loads((out / name / "gates.json").read_text()):
             if g["status"] == "fail":
                 failed.append(f"  {name}: {g['name']} ({g.get('kind', 'accuracy')}) = {_value(g)} "
-                              f"({g.get('bound_text', '')}){'  [' + g['note'] + ']' if g['note'] else ''}")
+                              f"({g.get('bound_text', '')}){'  [' + g['note'] + ']' if g['note'] else ''}"
+                              f"{'  bound: ' + g['basis'] if g.get('basis') else ''}")
     if failed:
         print(f"{len(failed)} gate(s) failed:", *failed, sep="\n")
         return 1

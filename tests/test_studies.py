@@ -247,13 +247,14 @@ def test_every_shipped_gate_says_where_its_bound_comes_from_and_an_accuracy_boun
 
 def test_a_failed_gate_makes_the_study_command_exit_1_and_print_it_last(tmp_path):
     gate = ("[[gates]]\nname = 'an impossible bound'\nkind = 'accuracy'\nquantity = 'max_error_laplacian'\n"
-            "op = '<='\nbound = -1\n")
+            "op = '<='\nbound = -1\nbasis = 'below any error: measured 1e-3 at abc1234'\n")
     p = write_spec(tmp_path, operator_spec('"domain.spacing" = [2.0, 1.0]', extra=gate))
     out = subprocess.run([sys.executable, "-m", "sphch.cli", "study", str(p), "--out", str(tmp_path / "o"),
                           "--workers", "1", "--no-progress"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 1, out.stdout + out.stderr
     tail = out.stdout.strip().splitlines()[-2:]
     assert tail[0] == "1 gate(s) failed:" and "an impossible bound" in tail[1] and "<= -1" in tail[1], tail
+    assert "bound: below any error: measured 1e-3 at abc1234" in tail[1], tail
     ok = write_spec(tmp_path, operator_spec('"domain.spacing" = [2.0, 1.0]', name="u",
                                             extra=gate.replace("bound = -1", "bound = 1")), "ok.toml")
     out = subprocess.run([sys.executable, "-m", "sphch.cli", "study", str(ok), "--out", str(tmp_path / "o"),

@@ -37,14 +37,17 @@ class Section:
 class Conclusion:
     """One sentence computed from the page's own numbers, shown at the top of the page.
 
-    The report links it to the figure of that title and to every gate on one of ``quantities``. A
-    sentence that says which method is most accurate for its cost on one scene names that scene
-    (``scene``, a scene of studies/scenes): the index gathers those sentences scene by scene.
+    The report links it to the figure of that title and to every gate on one of ``quantities``
+    whose ``where`` does not contradict ``labels`` (the rows the sentence is about: a sentence on the
+    paper law links no gate on the cubic law's rows). A sentence that says which method is most
+    accurate for its cost on one scene names that scene (``scene``, a scene of studies/scenes): the
+    index gathers those sentences scene by scene.
     """
     text: str
     figure: str = ""
     quantities: tuple[str, ...] = ()
     scene: str = ""
+    labels: tuple[tuple[str, object], ...] = ()
 
 
 @dataclass(frozen=True)

@@ -64,8 +64,13 @@ def linked_conclusions(page: Page, gates: list[dict]) -> list[dict]:
         out.append({"text": c.text, "scene": c.scene, "figure": c.figure if c.figure in titles else "",
                     "figure_id": anchor("fig", c.figure) if c.figure in titles else "",
                     "gates": [{"name": g["name"], "status": g["status"], "id": anchor("gate", g["name"])}
-                              for g in gates if g["quantity"] in c.quantities]})
+                              for g in gates if g["quantity"] in c.quantities and _agree(g["where"], c.labels)]})
     return out
+
+
+def _agree(where: dict, labels) -> bool:
+    """Whether a gate's row selection and a conclusion's labels can hold together: no shared key differs."""
+    return all(where[k] == v for k, v in labels if k in where)
 
 
 def paragraphs(text: str) -> list[str]:

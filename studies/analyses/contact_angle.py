@@ -106,7 +106,7 @@ def _conclusions(runs, df) -> list[Conclusion]:
             parts[0] += ", the closest"
         out.append(Conclusion(f"{law.capitalize()} law, {len(angles)} prescribed angles strictly between 0 and "
                               "180 deg: " + "; ".join(parts) + ".", "Measured contact angle",
-                              ("abs_angle_error",), scene=say.scene_of(runs)))
+                              ("abs_angle_error",), scene=say.scene_of(runs), labels=(("law", law),)))
     if not out:
         out.append(Conclusion(f"Contact angle error: {say.NOT_MEASURED} (no prescribed angle strictly between "
                               "0 and 180 deg).", "Measured contact angle", ("abs_angle_error",)))

@@ -108,11 +108,12 @@ def test_the_page_opens_with_its_conclusions_linked_to_figure_and_gate(tmp_path)
                  Conclusion("A sentence without a figure.", "no such figure")))
     gates = [{"name": "exponent near -1/3", "quantity": "exponent", "where": {}, "op": "<=", "bound": 0,
               "tol": 0, "value": -0.3, "margin": 0.3, "status": "pass", "note": ""}]
-    linked = report.linked_conclusions(page, gates + [dict(gates[0], name="cubic", where={"law": "cubic"})])
+    with_cubic = gates + [dict(gates[0], name="cubic", where={"law": "cubic"})]
+    linked = report.linked_conclusions(page, with_cubic)
     assert [g["name"] for g in linked[0]["gates"]] == ["exponent near -1/3", "cubic"]
     about_paper = Page(page.sections, page.quantities, (Conclusion("Paper law.", "Omega(t)", ("exponent",),
                                                                    labels=(("law", "paper"),)),))
-    linked = report.linked_conclusions(about_paper, gates + [dict(gates[0], name="cubic", where={"law": "cubic"})])
+    linked = report.linked_conclusions(about_paper, with_cubic)
     assert [g["name"] for g in linked[0]["gates"]] == ["exponent near -1/3"]
     meta = report.write_study(tmp_path, _study(tmp_path), page, gates, _runs(), digest="d")
     html = (tmp_path / "demo.html").read_text()

@@ -56,13 +56,18 @@ def _report_failed(out: Path, names: list[str]) -> int:
     for name in names:
         for g in json.loads((out / name / "gates.json").read_text()):
             if g["status"] == "fail":
-                failed.append(f"  {name}: {g['name']} ({g.get('kind', 'accuracy')}) = {_value(g)} "
-                              f"({g.get('bound_text', '')}){'  [' + g['note'] + ']' if g['note'] else ''}"
-                              f"{'  bound: ' + g['basis'] if g.get('basis') else ''}")
+                failed.append(f"  {_gate_line(name, g)}")
     if failed:
         print(f"{len(failed)} gate(s) failed:", *failed, sep="\n")
         return 1
     return 0
+
+
+def _gate_line(study: str, g: dict) -> str:
+    """One gate as both commands print it: a failed one also says where its bound comes from."""
+    line = (f"{study}: {g['name']} ({g.get('kind', 'accuracy')}) = {_value(g)} ({g.get('bound_text', '')})"
+            f"{'  [' + g['note'] + ']' if g['note'] else ''}")
+    return line + (f"  bound: {g['basis']}" if g["status"] == "fail" and g.get("basis") else "")
 
 
 def _value(g: dict) -> str:
@@ -102,8 +107,7 @@ def cmd_check(args) -> int:
             continue
         for g in gates:
             failed += g["status"] == "fail"
-            print(f"{g['status']:>7s}  {f.parent.name}: {g['name']} = {_value(g)} ({g.get('bound_text', '')})"
-                  f"{'  [' + g['note'] + ']' if g['note'] else ''}")
+            print(f"{g['status']:>7s}  {_gate_line(f.parent.name, g)}")
     print(f"{failed} gate(s) failed" if failed else "all gates passed or pending")
     return 1 if failed else 0
 

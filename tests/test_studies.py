@@ -255,6 +255,10 @@ def test_a_failed_gate_makes_the_study_command_exit_1_and_print_it_last(tmp_path
     tail = out.stdout.strip().splitlines()[-2:]
     assert tail[0] == "1 gate(s) failed:" and "an impossible bound" in tail[1] and "<= -1" in tail[1], tail
     assert "bound: below any error: measured 1e-3 at abc1234" in tail[1], tail
+    check = subprocess.run([sys.executable, "-m", "sphch.cli", "check", str(tmp_path / "o")], capture_output=True,
+                           text=True, timeout=120)
+    failed = [line for line in check.stdout.splitlines() if line.lstrip().startswith("fail")]
+    assert check.returncode == 1 and len(failed) == 1 and "bound: below any error" in failed[0], check.stdout
     ok = write_spec(tmp_path, operator_spec('"domain.spacing" = [2.0, 1.0]', name="u",
                                             extra=gate.replace("bound = -1", "bound = 1")), "ok.toml")
     out = subprocess.run([sys.executable, "-m", "sphch.cli", "study", str(ok), "--out", str(tmp_path / "o"),

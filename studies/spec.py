@@ -174,6 +174,8 @@ REDUCED = {
     "drop": Key(list, [], "groups left out of the variant", None),
     "runs": Key(dict, {}, "per group: {NAME = {methods, set, sweep}}, applied after the keys above", None),
     "options": Key(dict, {}, "analysis options replaced in the variant", None),
+    "estimate_s": Key((int, float), None, "estimated cold cost of the variant in core-seconds (without it its pages "
+                      "give none: the full tier's would mislead)", in_range(0, None)),
 }
 REDUCED_RUN = {
     "methods": Key(list, None, "the methods the group runs in the variant", _methods),
@@ -203,7 +205,7 @@ class Study:
     title: str
     description: str
     analysis: str
-    estimate_s: float
+    estimate_s: float | None  # the tier's own (None: a variant that gives none)
     options: dict
     tasks: tuple[Task, ...]
     gates: tuple[Gate, ...]
@@ -293,7 +295,12 @@ def validate(raw: Any, path: Path, reduced: bool = False, tier: str | None = Non
     except SceneError as exc:
         raise SpecError(str(exc)) from None
     return Study(study["name"], study["title"], study["description"], study["analysis"],
-                 float(study["estimate_s"]), options, tuple(tasks), gates, tier, str(path), raw)
+                 _estimate(study, red), options, tuple(tasks), gates, tier, str(path), raw)
+
+
+def _estimate(study: dict, variant: dict | None) -> float | None:
+    got = study["estimate_s"] if variant is None else variant["estimate_s"]
+    return None if got is None else float(got)
 
 
 def _tables(raw: dict, name: str) -> list:

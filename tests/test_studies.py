@@ -74,6 +74,7 @@ BAD = [
     ("[[gates]]\nname = 'g'\nkind = 'accuracy'\nquantity = 'max_error'\nop = '<='\nbound = 1\nmode = ['full', 'huge']",
      "gates[0].mode"),
     ("[[runs]]\nname = 'g2'\nscene = 'paper_periodic'\nmethods = ['fd']\ntiers = ['full', 'full']", "runs[1].tiers"),
+    ("[large]\nestimate_s = -5", "large.estimate_s"),
 ]
 
 
@@ -91,6 +92,11 @@ def test_a_group_runs_only_in_the_tiers_it_names(tmp_path):
     p = write_spec(tmp_path, good(extra=extra))
     groups = {tier: {t.labels["group"] for t in specs.load(p, tier=tier).tasks} for tier in specs.TIERS}
     assert groups == {"reduced": {"grid"}, "full": {"grid"}, "large": {"grid", "big"}}
+
+
+def test_each_tier_carries_its_own_cost_estimate_or_none(tmp_path):
+    p = write_spec(tmp_path, good(extra="[reduced]\nestimate_s = 3\n"))
+    assert [specs.load(p, tier=tier).estimate_s for tier in specs.TIERS] == [3.0, 1.0, None]
 
 
 def test_scene_errors_inside_a_sweep_name_the_group_the_point_and_the_key(tmp_path):
@@ -280,7 +286,8 @@ def test_the_large_tier_applies_its_section_and_its_gates(tmp_path):
     out = subprocess.run([*cmd, "--tier", "large", "--out", str(tmp_path / "l")], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 1 and "large only" in out.stdout, out.stdout + out.stderr
-    assert "(large)" in (tmp_path / "l" / "t.html").read_text()
+    page = (tmp_path / "l" / "t.html").read_text()
+    assert "(large)" in page and "no estimate for this tier" in page  # not the full tier's estimate
     with pytest.raises(specs.SpecError, match="tier 'huge'"):
         specs.load(p, tier="huge")
     assert specs.has_section(p, "large") and not specs.has_section(p, "reduced")

@@ -6,8 +6,9 @@
   (``common.explicit_ratio``: both time loops over the same short span, side by side).
 - Assembly time, memory and time per step against particle count (64^2 to 1024^2)
   are in ``bench_cost``, side by side with the grid methods.
-- The same run at the seed's disorder +-5 %, side by side with it: CPU time, the ratio
-  (target: at most 1.5), the scheme's Newton-GMRES iterations and the resolvent's solves and
+- The same run at the seed's disorder +-5 %, side by side with it in pairs taken back to back:
+  CPU time, the ratio of the minima with the pairs' spread (target: at most 1.5), the scheme's
+  Newton-GMRES iterations and the resolvent's solves and
   iterations over the run (the implicit scheme preconditions with the lattice inverse and solves
   none: docs/schemes.md).
 - CG (the default) and GMRES iterations per solve against disorder (0, 0.05, 0.1, 0.25) on
@@ -25,8 +26,8 @@ import time
 
 import numpy as np
 
-from bench.common import EXPLICIT_SPAN, cpu_time, explicit_ratio, paper, run_rows, timed, tolerance_check
-from sphch import sph
+from bench.common import EXPLICIT_SPAN, REPEAT, explicit_ratio, paper, run_rows, timed, tolerance_check
+from sphch import run, sph
 from sphch.sph import kernels, operators, particles
 from sphch.sph.resolvent import KrylovResolvent, LUResolvent
 
@@ -63,25 +64,41 @@ RATIO_TARGET = 1.5  # the paper run at +-5 % should take at most 1.5 times the l
 ITERATION_TARGETS = {0.05: 3, 0.25: 6}  # the iterations per solve (dt >= 1) aimed at, by disorder
 
 
+def _run_cpu(sc) -> tuple[dict, float]:
+    """A whole run (set-up, time loop, metrics) of the SPH engine and its CPU seconds."""
+    c0 = time.process_time()
+    summary, _ = run.simulate(sc, "sph", progress=False)
+    return summary, time.process_time() - c0
+
+
 def _disorder_side_by_side(sc) -> list[dict]:
-    """The paper run at +-5 % disorder right after the lattice run, in one process: CPU time ratio."""
-    lattice_cpu = cpu_time(sc, "sph")
+    """The paper run at +-5 % disorder and on the lattice, in pairs taken back to back in one process
+    (``REPEAT`` pairs): the CPU time ratio of the minima, and the spread of the pairs' ratios. The
+    machine is shared: a single pair's ratio moved by more than its distance to the target."""
     dis = sc.with_overrides({"sph.disorder": 0.05})
-    summary, wall = timed(dis, "sph")
-    cpu = cpu_time(dis, "sph")
+    lattice, disordered = [], []
+    for _ in range(REPEAT):
+        lattice.append(_run_cpu(sc)[1])
+        summary, cpu = _run_cpu(dis)
+        disordered.append(cpu)
+    pairs = sorted(d / l for l, d in zip(lattice, disordered))
+    ratio = min(disordered) / min(lattice)
     st = summary["solver_stats"]
     per_solve = st.get("iterations", 0) / max(st.get("solves", 1), 1)
-    ratio = cpu / lattice_cpu
+    spread = f"pairs' ratios {', '.join(f'{r:.2f}' for r in pairs)}"
     return [
-        {"group": G, "name": "paper_periodic t=30000, disorder 0.05: CPU time", "value": cpu, "unit": "s CPU",
-         "note": f"wall {wall:.1f} s; status {summary['status']}, {summary['steps']} steps, "
-                 f"{summary.get('krylov_iterations', 0)} Newton-GMRES iterations; resolvent {st.get('solver')}: "
-                 f"{st.get('solves', 0)} solves, {per_solve:.2f} iterations per solve, at most "
-                 f"{st.get('iterations_max', 0)}"},
+        {"group": G, "name": "paper_periodic t=30000, disorder 0.05: CPU time", "value": min(disordered),
+         "unit": "s CPU",
+         "note": f"min of {REPEAT}, median {statistics.median(disordered):.1f}; status {summary['status']}, "
+                 f"{summary['steps']} steps, {summary.get('krylov_iterations', 0)} Newton-GMRES iterations; "
+                 f"resolvent {st.get('solver')}: {st.get('solves', 0)} solves, {per_solve:.2f} iterations per "
+                 f"solve, at most {st.get('iterations_max', 0)}"},
         {"group": G, "name": "paper_periodic t=30000: CPU time, disorder 0.05 / lattice", "value": ratio, "unit": "x",
-         "note": f"lattice {lattice_cpu:.1f} s CPU; target at most {RATIO_TARGET:g}"},
+         "note": f"minima; lattice min {min(lattice):.1f} s CPU, median {statistics.median(lattice):.1f}; "
+                 f"{spread}; target at most {RATIO_TARGET:g}"},
         {"group": G, "name": f"paper_periodic: disorder 0.05 within {RATIO_TARGET:g}x the lattice time",
-         "value": float(ratio <= RATIO_TARGET), "unit": "bool", "note": f"ratio {ratio:.2f}"},
+         "value": float(ratio <= RATIO_TARGET), "unit": "bool",
+         "note": f"ratio of minima {ratio:.2f}; {spread}"},
     ]
 
 

@@ -19,7 +19,6 @@ def paper(name: str, **overrides) -> scene.Scene:
 
 
 _RUNS: dict = {}
-_CPU: dict = {}
 
 
 def timed(sc: scene.Scene, method: str) -> tuple[dict, float]:
@@ -27,18 +26,10 @@ def timed(sc: scene.Scene, method: str) -> tuple[dict, float]:
     that compare against the same run (fd and spectral, say) share it."""
     key = (sc.digest(), method)
     if key not in _RUNS:
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0 = time.perf_counter()
         summary, _ = run.simulate(sc, method)
         _RUNS[key] = (summary, time.perf_counter() - t0)
-        _CPU[key] = time.process_time() - c0
     return _RUNS[key]
-
-
-def cpu_time(sc: scene.Scene, method: str) -> float:
-    """The CPU seconds of the run ``timed`` made (or makes now) of (scene, method): on a shared
-    machine, the part of its cost that is its own."""
-    timed(sc, method)
-    return _CPU[(sc.digest(), method)]
 
 
 EXPLICIT_SPAN = 2.0  # simulated time over which explicit Euler and the adaptive scheme are timed

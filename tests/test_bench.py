@@ -75,3 +75,22 @@ def test_the_baseline_ratio_alternates_the_trees_and_divides_the_fastest_runs(mo
     assert calls[: 2 * common.REPEAT] == ["new", "old"] * common.REPEAT
     assert all(r["value"] == 4.0 / 4.5 for r in rows)
     assert "ratio of the medians 1" in rows[0]["note"]  # 5.0 / 5.0
+
+
+def test_the_disorder_ratio_alternates_lattice_and_disorder_and_divides_the_minima(monkeypatch):
+    from bench import bench_sph
+
+    calls, cpus = [], {0.0: iter([10.0, 8.0, 9.0]), 0.05: iter([13.0, 14.0, 11.0])}
+
+    def run_cpu(sc):
+        d = sc["sph"]["disorder"]
+        calls.append(d)
+        return {"status": "ok", "steps": 1, "solver_stats": {"solver": "cg"}}, next(cpus[d])
+
+    monkeypatch.setattr(bench_sph, "_run_cpu", run_cpu)
+    rows = bench_sph._disorder_side_by_side(common.paper("paper_periodic"))
+    assert calls == [0.0, 0.05] * common.REPEAT  # pairs back to back
+    ratio = next(r for r in rows if r["unit"] == "x")
+    assert ratio["value"] == 11.0 / 8.0
+    assert "1.22, 1.30, 1.75" in ratio["note"]  # each pair's own ratio, sorted: 11/9, 13/10, 14/8
+    assert next(r for r in rows if r["unit"] == "bool")["value"] == 1.0

@@ -27,7 +27,8 @@ import time
 import numpy as np
 
 from bench.common import EXPLICIT_SPAN, REPEAT, explicit_ratio, paper, run_rows, timed, tolerance_check
-from sphch import run, sph
+from sphch import sph
+from sphch.run import simulate
 from sphch.sph import kernels, operators, particles
 from sphch.sph.resolvent import KrylovResolvent, LUResolvent
 
@@ -67,7 +68,7 @@ ITERATION_TARGETS = {0.05: 3, 0.25: 6}  # the iterations per solve (dt >= 1) aim
 def _run_cpu(sc) -> tuple[dict, float]:
     """A whole run (set-up, time loop, metrics) of the SPH engine and its CPU seconds."""
     c0 = time.process_time()
-    summary, _ = run.simulate(sc, "sph", progress=False)
+    summary, _ = simulate(sc, "sph", progress=False)
     return summary, time.process_time() - c0
 
 

@@ -87,6 +87,9 @@ def test_the_disorder_ratio_alternates_lattice_and_disorder_and_divides_the_mini
         calls.append(d)
         return {"status": "ok", "steps": 1, "solver_stats": {"solver": "cg"}}, next(cpus[d])
 
+    tiny = common.paper("paper_periodic", **{"domain.size": [16, 16], "time.t_end": 5.0, "time.outputs": [5.0]})
+    summary, cpu = bench_sph._run_cpu(tiny)  # the real one, once, on a tiny box
+    assert summary["status"] == "ok" and cpu > 0
     monkeypatch.setattr(bench_sph, "_run_cpu", run_cpu)
     rows = bench_sph._disorder_side_by_side(common.paper("paper_periodic"))
     assert calls == [0.0, 0.05] * common.REPEAT  # pairs back to back

@@ -40,9 +40,14 @@ class Outcome:
 # dask's defaults serve a dashboard, which this harness does not show: the workers' profiler samples the
 # running task's stack every 10 ms, and every process ticks its event loop every 20 ms and polls memory
 # and system use every 0.1-0.5 s. That CPU is taken from the runs (docs/studies.md#cost).
+# dask also starts its workers with MALLOC_TRIM_THRESHOLD_=65536, to hand freed memory back to the system
+# at once; setting it also fixes glibc's mmap threshold, so every array above 128 KiB is mapped afresh
+# and its pages faulted in again. A run then faulted six times as often as on its own and spent a fifth
+# more CPU (docs/studies.md#cost); None leaves glibc's own adaptive thresholds.
 LOCAL_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
                  "distributed.admin.system-monitor.interval": "5s",
-                 "distributed.worker.memory.monitor-interval": "1s"}
+                 "distributed.worker.memory.monitor-interval": "1s",
+                 "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
 class QuietClose(WorkerPlugin):

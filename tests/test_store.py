@@ -174,19 +174,27 @@ def test_a_study_killed_part_way_loses_nothing_and_recomputes_only_the_rest(tmp_
     assert "kill-test" in (out / "index.html").read_text()
 
 
-def test_the_cluster_a_study_starts_runs_its_workers_without_the_profiler():
+def test_the_cluster_a_study_starts_runs_its_workers_without_the_profiler_or_dask_s_malloc_trim(monkeypatch):
     """The local cluster's workers run with LOCAL_CLUSTER's settings, not dask's defaults, whose
-    profiler samples every running task's stack every 10 ms."""
+    profiler samples every running task's stack every 10 ms, and whose MALLOC_TRIM_THRESHOLD_ maps
+    every large array afresh."""
+    import os
+
     import dask
     import dask.distributed  # noqa: F401 - loads distributed's defaults into dask.config
 
     import studies.runner as runner
 
     assert dask.config.get("distributed.worker.profile.enabled")  # dask's default, outside the cluster
+    assert dask.config.get("distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_") == 65536
+    # a cluster started with dask's defaults sets it in the starting process's environment
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
     with runner._client(None, 1) as client:
         (got,) = client.run(lambda: {k: dask.config.get(k) for k in runner.LOCAL_CLUSTER}).values()
+        (trim,) = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_")).values()
     assert got == runner.LOCAL_CLUSTER
     assert not got["distributed.worker.profile.enabled"]
+    assert trim is None
 
 
 def test_a_closing_worker_drops_only_the_heartbeat_race_record(monkeypatch):

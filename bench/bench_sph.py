@@ -75,7 +75,7 @@ def _run_cpu(sc) -> tuple[dict, float]:
 def _disorder_side_by_side(sc) -> list[dict]:
     """The paper run at +-5 % disorder and on the lattice, in pairs taken back to back in one process
     (``REPEAT`` pairs): the CPU time ratio of the minima, and the spread of the pairs' ratios. The
-    machine is shared: a single pair's ratio moved by more than its distance to the target."""
+    machine is shared: single ratios, one a bench, moved by more than their distance to the target."""
     dis = sc.with_overrides({"sph.disorder": 0.05})
     lattice, disordered = [], []
     for _ in range(REPEAT):

@@ -42,8 +42,9 @@ class Outcome:
 # and system use every 0.1-0.5 s. That CPU is taken from the runs (docs/studies.md#cost).
 # dask also starts its workers with MALLOC_TRIM_THRESHOLD_=65536, to hand freed memory back to the system
 # at once; setting it also fixes glibc's mmap threshold, so every array above 128 KiB is mapped afresh
-# and its pages faulted in again. A run then faulted six times as often as on its own and spent a fifth
-# more CPU (docs/studies.md#cost); None leaves glibc's own adaptive thresholds.
+# and its pages faulted in again: in a one-worker cluster the seed's periodic run (fd) faulted 116 000 times
+# with it and 55 without, and took 6.5 CPU-s against 5.1 (docs/studies.md#cost). None leaves glibc's own
+# adaptive thresholds.
 LOCAL_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
                  "distributed.admin.system-monitor.interval": "5s",
                  "distributed.worker.memory.monitor-interval": "1s",

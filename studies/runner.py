@@ -43,12 +43,15 @@ class Outcome:
 # dask also starts its workers with MALLOC_TRIM_THRESHOLD_=65536, to hand freed memory back to the system
 # at once; setting it also fixes glibc's mmap threshold, so every array above 128 KiB is mapped afresh
 # and its pages faulted in again: in a one-worker cluster the seed's periodic run (fd) faulted 116 000 times
-# with it and 55 without, and took 6.5 CPU-s against 5.1 (docs/studies.md#cost). None leaves glibc's own
-# adaptive thresholds.
+# with it and 55 without, and took 6.5 CPU-s against 5.1 (docs/studies.md#cost). glibc's own adaptive
+# thresholds still churn on 512^2 boxes, whose runs hold many arrays of 2 MiB: spectral's to t = 300 faulted
+# 4.1 million times and spent 9.5 of 48.7 CPU-s in the kernel, against 97 000 and 1.1 of 42.2 with arrays
+# below 64 MiB taken from the heap and up to 256 MiB of its free top kept.
 LOCAL_CLUSTER = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
                  "distributed.admin.system-monitor.interval": "5s",
                  "distributed.worker.memory.monitor-interval": "1s",
-                 "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+                 "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 64 * 2**20,
+                 "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 256 * 2**20}
 
 
 class QuietClose(WorkerPlugin):

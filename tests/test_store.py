@@ -174,10 +174,11 @@ def test_a_study_killed_part_way_loses_nothing_and_recomputes_only_the_rest(tmp_
     assert "kill-test" in (out / "index.html").read_text()
 
 
-def test_the_cluster_a_study_starts_runs_its_workers_without_the_profiler_or_dask_s_malloc_trim(monkeypatch):
+def test_the_cluster_a_study_starts_runs_its_workers_without_the_profiler_and_with_large_malloc_thresholds(
+        monkeypatch):
     """The local cluster's workers run with LOCAL_CLUSTER's settings, not dask's defaults, whose
     profiler samples every running task's stack every 10 ms, and whose MALLOC_TRIM_THRESHOLD_ maps
-    every large array afresh."""
+    every large array afresh; glibc's own thresholds still map a 512^2 run's arrays afresh."""
     import os
 
     import dask
@@ -191,10 +192,10 @@ def test_the_cluster_a_study_starts_runs_its_workers_without_the_profiler_or_das
     monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
     with runner._client(None, 1) as client:
         (got,) = client.run(lambda: {k: dask.config.get(k) for k in runner.LOCAL_CLUSTER}).values()
-        (trim,) = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_")).values()
+        (env,) = client.run(lambda: [os.environ.get(f"MALLOC_{k}_THRESHOLD_") for k in ("TRIM", "MMAP")]).values()
     assert got == runner.LOCAL_CLUSTER
     assert not got["distributed.worker.profile.enabled"]
-    assert trim is None
+    assert env == [str(256 * 2**20), str(64 * 2**20)]
 
 
 def test_a_closing_worker_drops_only_the_heartbeat_race_record(monkeypatch):

@@ -178,7 +178,8 @@ def test_the_cluster_a_study_starts_runs_its_workers_without_the_profiler_and_wi
         monkeypatch):
     """The local cluster's workers run with LOCAL_CLUSTER's settings, not dask's defaults, whose
     profiler samples every running task's stack every 10 ms, and whose MALLOC_TRIM_THRESHOLD_ maps
-    every large array afresh; glibc's own thresholds still map a 512^2 run's arrays afresh."""
+    every large array afresh; glibc's adaptive thresholds, left alone, map a 512^2 run's arrays afresh
+    too, so the workers get fixed ones."""
     import os
 
     import dask

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import linalg as spla
 
-from . import boundaries, kernels
+from . import boundaries, kernels, stencil
 from ..discretization import Discretization, Method, squared
 from ..grid import five_point_laplacian, sample_axes
 from .operators import Assembly, assemble, shepard_matrix
@@ -67,7 +67,8 @@ def lap_bound(scene) -> float:
 SOLVERS = {"auto": "cg", "cg": "cg", "krylov": "gmres", "lu": "lu"}  # sph.solver -> resolvent
 
 
-def make_resolvent(asm: Assembly, solver: str):
+def make_resolvent(asm: Assembly, solver: str, L_times=None):
+    """The resolvent ``sph.solver`` names; ``L_times`` (v -> L v, ``stencil.product``) is its product with L."""
     if solver not in SOLVERS:
         raise ValueError(f"sph.solver = {solver!r}: allowed is one of {', '.join(map(repr, SOLVERS))}")
     method = SOLVERS[solver]
@@ -79,7 +80,7 @@ def make_resolvent(asm: Assembly, solver: str):
     if method == "lu":
         return LUResolvent(asm.laplacian, asm.volume)
     return KrylovResolvent(asm.laplacian, asm.volume, asm.kernel, asm.particles, method=method,
-                           laplacian=asm.operator)
+                           laplacian=asm.operator, L_times=L_times)
 
 
 def discretize(scene) -> Discretization:
@@ -90,7 +91,8 @@ def discretize(scene) -> Discretization:
     V_sum = float(V.sum())
     p = asm.particles
     d = scene["sph"]["disorder"]
-    solve = make_resolvent(asm, scene["sph"]["solver"])
+    L_times = stencil.product(L, p)
+    solve = make_resolvent(asm, scene["sph"]["solver"], L_times)
     sx, sy = sample_axes(scene)
     X, Y = np.meshgrid(sx, sy)
     S = shepard_matrix(asm, np.column_stack([X.ravel(), Y.ravel()]), (1.0 + 2.0 * d) * p.spacing)
@@ -102,16 +104,16 @@ def discretize(scene) -> Discretization:
         # t = 30000; removing the V-weighted mean of L v (zero in exact arithmetic;
         # pairwise np.sum, which rounds less than a BLAS dot) leaves 2e-12. For a GMLS L the
         # mean is not zero: it is L's leak, and removing it is what conserves mass
-        y = L @ v
+        y = L_times(v)
         y -= np.sum(V * y) / V_sum
         return y
 
     # Lc needs no projection (a constant in mu does not move c), and GMLS's would cost it its
     # consistency: the mean removed is the Shepard volumes' quadrature error of the Laplacian
-    lap_c = lap if asm.symmetric else (lambda v: L @ v)
+    lap_c = lap if asm.symmetric else L_times
 
     def gradient_energy(c):
-        return -0.5 * float((V * c) @ (L @ c))
+        return -0.5 * float((V * c) @ L_times(c))
 
     def sample(c):
         return (S @ c).reshape(X.shape)

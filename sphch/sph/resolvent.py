@@ -82,10 +82,11 @@ class KrylovResolvent:
     preconditioned by the lattice operator's exact inverse (see module doc)."""
 
     def __init__(self, L, volume, kernel: Kernel, particles, rtol: float = RTOL, max_cycles: int = MAX_CYCLES,
-                 threads: int = 1, method: str = "cg", laplacian: str = "brookshaw"):
+                 threads: int = 1, method: str = "cg", laplacian: str = "brookshaw", L_times=None):
         if method not in KRYLOV_METHODS:
             raise ValueError(f"Krylov method {method!r}: allowed is one of {', '.join(KRYLOV_METHODS)}")
         self.L = L
+        self._L_times = L.__matmul__ if L_times is None else L_times
         self.V = volume
         self.leak = column_leak(L, volume)
         self.method = method
@@ -144,11 +145,11 @@ class KrylovResolvent:
 
     def lap_mu(self, x):
         """L~ x (module doc): L x, less its V-weighted mean where L leaks mass."""
-        Lx = self.L @ x
+        Lx = self._L_times(x)
         return Lx if self.leak is None else Lx - self.leak @ x
 
     def apply(self, a, b, x):
-        return x - a * self.lap_mu(x) + b * self.lap_mu(self.L @ x)
+        return x - a * self.lap_mu(x) + b * self.lap_mu(self._L_times(x))
 
     def __call__(self, a: float, b: float, r: np.ndarray) -> np.ndarray:
         self.stats["solves"] += 1

@@ -15,8 +15,9 @@
   100^2 particles, for the scheme's (a, b) at small and large dt, against the targets
   (at most 3 at +-5 %, 6 at +-25 %, for dt >= 1); the lattice-preconditioned solves against the
   sparse LU (factorisation once per dt, then a solve).
-- One application of the engine's Laplacian (``lap_mu``) against a plain scipy CSR
-  product with the same matrix, and the biharmonic as L (L v) against the formed L^2.
+- One application of the engine's Laplacian (``lap_mu``, the stencil product of ``sph.stencil``)
+  against a plain scipy CSR product with the same matrix on 100^2 and 256^2 particles at +-5 %, and
+  the biharmonic as L (L v) against the formed L^2 on 256^2.
 """
 
 from __future__ import annotations
@@ -142,18 +143,22 @@ def _solvers() -> list[dict]:
 
 
 def _operator_application() -> list[dict]:
-    sc = paper("paper_periodic", **{"domain.size": [256, 256], "sph.disorder": 0.05})
-    disc = sph.discretize(sc)
-    L, B = operators.matrices(sc)
-    v = np.random.default_rng(0).standard_normal(disc.n)
-    (t_lap, m_lap), (t_csr, m_csr), (t_nested, m_nested), (t_formed, m_formed) = (
-        _cpu(f, 50) for f in (lambda: disc.lap_mu(v), lambda: L @ v, lambda: L @ (L @ v), lambda: B @ v))
+    rows = []
+    for n in (100, 256):
+        sc = paper("paper_periodic", **{"domain.size": [n, n], "sph.disorder": 0.05})
+        disc = sph.discretize(sc)
+        L, B = operators.matrices(sc)
+        v = np.random.default_rng(0).standard_normal(disc.n)
+        (t_lap, m_lap), (t_csr, m_csr) = (_cpu(f, 50) for f in (lambda: disc.lap_mu(v), lambda: L @ v))
+        note = f"{n}^2 particles, {L.nnz} non-zeros in L; min of 3 rounds"
+        rows += [
+            {"group": G, "name": f"Laplacian {n}^2: engine lap_mu (stencil product + mass projection)",
+             "value": t_lap * 1e3, "unit": "ms CPU", "note": f"{note}, median {m_lap * 1e3:.3g}"},
+            {"group": G, "name": f"Laplacian {n}^2: plain scipy CSR product L @ v", "value": t_csr * 1e3,
+             "unit": "ms CPU", "note": f"median {m_csr * 1e3:.3g}; ratio engine / plain {t_lap / t_csr:.2f} (minima)"}]
+    (t_nested, m_nested), (t_formed, m_formed) = (_cpu(f, 50) for f in (lambda: L @ (L @ v), lambda: B @ v))
     note = f"256^2 particles, {L.nnz} non-zeros in L, {B.nnz} in L^2; min of 3 rounds"
-    return [
-        {"group": G, "name": "Laplacian: engine lap_mu (CSR product + mass projection)", "value": t_lap * 1e3,
-         "unit": "ms CPU", "note": f"{note}, median {m_lap * 1e3:.3g}"},
-        {"group": G, "name": "Laplacian: plain scipy CSR product L @ v", "value": t_csr * 1e3, "unit": "ms CPU",
-         "note": f"median {m_csr * 1e3:.3g}; ratio engine / plain {t_lap / t_csr:.2f} (minima)"},
+    return rows + [
         {"group": G, "name": "biharmonic as L (L v)", "value": t_nested * 1e3, "unit": "ms CPU",
          "note": f"{note}, median {m_nested * 1e3:.3g}"},
         {"group": G, "name": "biharmonic as formed L^2 @ v", "value": t_formed * 1e3, "unit": "ms CPU",

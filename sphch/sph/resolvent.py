@@ -49,6 +49,7 @@ from scipy.sparse import linalg as spla
 
 from ..discretization import with_mass
 from .kernels import Kernel
+from . import stencil
 from .operators import lattice_stencil
 from ..transforms import CellTransform, InverseSymbol, wavenumbers
 
@@ -86,7 +87,7 @@ class KrylovResolvent:
         if method not in KRYLOV_METHODS:
             raise ValueError(f"Krylov method {method!r}: allowed is one of {', '.join(KRYLOV_METHODS)}")
         self.L = L
-        self._L_times = L.__matmul__ if L_times is None else L_times
+        self._L_times = stencil.product(L, particles) if L_times is None else L_times  # v -> L v
         self.V = volume
         self.leak = column_leak(L, volume)
         self.method = method
@@ -143,13 +144,17 @@ class KrylovResolvent:
         """
         return self.transform.apply(self._v_scaled * r, self._inverse_symbol(a, b))
 
-    def lap_mu(self, x):
-        """L~ x (module doc): L x, less its V-weighted mean where L leaks mass."""
-        Lx = self._L_times(x)
+    def _less_leak(self, Lx, x):
         return Lx if self.leak is None else Lx - self.leak @ x
 
+    def lap_mu(self, x):
+        """L~ x (module doc): L x, less its V-weighted mean where L leaks mass."""
+        return self._less_leak(self._L_times(x), x)
+
     def apply(self, a, b, x):
-        return x - a * self.lap_mu(x) + b * self.lap_mu(self._L_times(x))
+        """(I - a L~ + b L~ L) x, with L x formed once for both terms."""
+        Lx = self._L_times(x)
+        return x - a * self._less_leak(Lx, x) + b * self.lap_mu(Lx)
 
     def __call__(self, a: float, b: float, r: np.ndarray) -> np.ndarray:
         self.stats["solves"] += 1

@@ -43,10 +43,6 @@ class Stencil:
     halo: int             # R
     periodic: tuple[bool, bool]
 
-    @property
-    def stride(self) -> int:
-        return self.shape[1] + 2 * self.halo
-
     def __call__(self, v: np.ndarray) -> np.ndarray:
         ny, nx = self.shape
         return _product(self.weights, self.shifts, np.ascontiguousarray(v, dtype=float).reshape(ny, nx),
@@ -79,10 +75,10 @@ def build(L: sparse.csr_array, particles: Particles) -> Stencil | None:
     R = int(np.abs(unique).max()) if len(unique) else 0
     S = nx + 2 * R
     blocks = -(-ny * S // BLOCK)
-    flat = np.zeros((len(unique), blocks * BLOCK))
     # output (r, c) sits at padded column c + R of row r, counted from the first interior row
     position = (rows // nx) * S + rows % nx + R
-    np.add.at(flat, (which, position), data)
+    size = blocks * BLOCK
+    flat = np.bincount(which * size + position, weights=data, minlength=len(unique) * size)
     weights = np.ascontiguousarray(flat.reshape(len(unique), blocks, BLOCK).transpose(1, 0, 2))
     shifts = (unique[:, 1] * S + unique[:, 0]).astype(np.int64)
     return Stencil(weights, shifts, (ny, nx), R, particles.periodic)

@@ -43,14 +43,21 @@ def test_a_matrix_the_stencil_would_mostly_hold_zeros_for_keeps_csr():
     np.testing.assert_array_equal(stencil.product(L, p)(v), L @ v)
 
 
-def test_the_engine_applies_its_laplacian_by_the_stencil():
-    # the Discretization's lap_mu is L v less its V-weighted mean: the CSR matrix's values, as given
+def test_the_engine_and_its_resolvent_apply_the_laplacian_by_the_stencil(monkeypatch):
+    # lap_mu is L v less its V-weighted mean, with the CSR matrix's values; and both it and the CG
+    # resolvent go through the stencil (counted), not through CSR
     from sphch.sph import method
+    calls = []
+    product = stencil.Stencil.__call__
+    monkeypatch.setattr(stencil.Stencil, "__call__", lambda self, v: calls.append(1) or product(self, v))
     sc = make_scene(domain={"size": [20.0, 16.0]}, sph={"disorder": 0.05})
     disc = method.discretize(sc)
     asm = operators.assemble(sc)
     v = np.random.default_rng(4).standard_normal(asm.particles.n)
     Lv = asm.laplacian @ v
     Lv -= np.sum(asm.volume * Lv) / asm.volume.sum()
+    before = len(calls)
     np.testing.assert_allclose(disc.lap_mu(v), Lv, rtol=0, atol=1e-13 * np.abs(Lv).max())
-    assert isinstance(stencil.product(asm.laplacian, asm.particles), stencil.Stencil)
+    assert len(calls) == before + 1
+    disc.solve(10.4, 2.0, v)
+    assert disc.solve.stats["iterations"] > 0 and len(calls) > before + 1

@@ -16,8 +16,10 @@
   (at most 3 at +-5 %, 6 at +-25 %, for dt >= 1); the lattice-preconditioned solves against the
   sparse LU (factorisation once per dt, then a solve).
 - One application of the engine's Laplacian (``lap_mu``, the stencil product of ``sph.stencil``)
-  against a plain scipy CSR product with the same matrix on 100^2 and 256^2 particles at +-5 %, and
-  the biharmonic as L (L v) against the formed L^2 on 256^2.
+  against a plain scipy CSR product with the same matrix on 100^2 and 256^2 particles at +-5 %, the
+  Newton's Jacobian (``jacobian``: the truncated stencil in single precision, both products in one
+  pass) against its composition of ``lap_c`` and ``lap_mu``, and the biharmonic as L (L v) against the
+  formed L^2 on 256^2.
 """
 
 from __future__ import annotations
@@ -150,8 +152,18 @@ def _operator_application() -> list[dict]:
         L, B = operators.matrices(sc)
         v = np.random.default_rng(0).standard_normal(disc.n)
         (t_lap, m_lap), (t_csr, m_csr) = (_cpu(f, 50) for f in (lambda: disc.lap_mu(v), lambda: L @ v))
+        D = 1.0 + np.random.default_rng(1).random(disc.n)
+        near = disc.jacobian(1.5, 5.0, D, KAPPA)
+        composed = lambda v: 1.5 * v - 5.0 * disc.lap_mu(D * v - KAPPA * disc.lap_c(v))
+        (t_near, m_near), (t_comp, m_comp) = (_cpu(lambda: f(v), 50) for f in (near, composed))
         note = f"{n}^2 particles, {L.nnz} non-zeros in L; min of 3 rounds"
         rows += [
+            {"group": G, "name": f"Newton's Jacobian {n}^2: engine jacobian (truncated stencil, float32)",
+             "value": t_near * 1e3, "unit": "ms CPU",
+             "note": f"a v - hM Lmu (D v - kappa Lc v); median {m_near * 1e3:.3g}"},
+            {"group": G, "name": f"Newton's Jacobian {n}^2: composed of lap_c and lap_mu", "value": t_comp * 1e3,
+             "unit": "ms CPU", "note": f"median {m_comp * 1e3:.3g}; ratio engine / composed "
+                                       f"{t_near / t_comp:.2f} (minima)"},
             {"group": G, "name": f"Laplacian {n}^2: engine lap_mu (stencil product + mass projection)",
              "value": t_lap * 1e3, "unit": "ms CPU", "note": f"{note}, median {m_lap * 1e3:.3g}"},
             {"group": G, "name": f"Laplacian {n}^2: plain scipy CSR product L @ v", "value": t_csr * 1e3,

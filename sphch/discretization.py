@@ -37,6 +37,11 @@ Lmu r in one pass (a method that diagonalises Lmu and the resolvent by one trans
 -lam / (1 + a lam + b lam^2) once); Newton's preconditioned Jacobian is made of it
 (``resolvent_of_laplacian``, which is ``solve(a, b, lap_mu(r))`` otherwise).
 
+A method may also hand over ``jacobian(a, hM, D, kh)``: v -> a v - hM Lmu (D v - kh Lc v), Newton's
+Jacobian, in one pass, and, where it says so, only near that operator (in norm, to a relative tolerance
+far below GMRES's): the Jacobian serves only as GMRES's operator for Newton's update, and the exact
+residual, which decides when Newton stops, corrects what it misses.
+
 A method may also hand over ``matrices()``: Lmu and Lmu Lc as sparse matrices (exact, or a sparse
 approximation of a method whose operators are not sparse), from which Newton's method assembles
 its Jacobian with the variable f'' where the resolvent at one S is too far from it (deep
@@ -97,6 +102,9 @@ class Discretization:
     matrices_exact: bool = False            # whether they are Lmu and Lmu Lc themselves, to round-off
     # x of (I - a Lmu + b Lmu Lc) x = Lmu r in one pass, where the method diagonalises both (None: solve(lap_mu))
     solve_lap: Callable[[float, float, Vector], Vector] | None = None
+    # (a, hM, D, kh) -> (v -> a v - hM Lmu (D v - kh Lc v)), Newton's Jacobian, where a method applies it
+    # in one pass, near the exact one to a stated tolerance (None: composed of lap_c and lap_mu)
+    jacobian: Callable[[float, float, Vector, float], Callable[[Vector], Vector]] | None = None
 
     @property
     def raw_lap_mu(self) -> Callable[[Vector], Vector]:
@@ -111,6 +119,12 @@ class Discretization:
     @property
     def resolvent_of_laplacian(self) -> Callable[[float, float, Vector], Vector]:
         return self.solve_lap or (lambda a, b, r: self.solve(a, b, self.lap_mu(r)))
+
+    def newton_jacobian(self, a: float, hM: float, D: Vector, kh: float) -> Callable[[Vector], Vector]:
+        """v -> a v - hM Lmu (D v - kh Lc v), Newton's Jacobian (the method's ``jacobian`` where it has one)."""
+        if self.jacobian is not None:
+            return self.jacobian(a, hM, D, kh)
+        return lambda v: a * v - hM * self.lap_mu(D * v - kh * self.lap_c(v))
 
     @property
     def approximate_solve(self) -> Callable[[float, float, Vector], Vector]:

@@ -61,3 +61,58 @@ def test_the_engine_and_its_resolvent_apply_the_laplacian_by_the_stencil(monkeyp
     assert len(calls) == before + 1
     disc.solve(10.4, 2.0, v)
     assert disc.solve.stats["iterations"] > 0 and len(calls) > before + 1
+
+
+@pytest.mark.parametrize("periodic", [(True, True), (False, False), (True, False)])
+@pytest.mark.parametrize("d", [0.05, 0.25])
+def test_the_stencils_jacobian_is_a_v_less_hM_L_of_D_v_less_kh_L_v(periodic, d):
+    asm = _assembly((24, 20), periodic, d)
+    L = asm.laplacian
+    rng = np.random.default_rng(2)
+    v, D = rng.standard_normal(L.shape[0]), 1.0 + rng.random(L.shape[0])
+    expected = 1.5 * v - 0.7 * (L @ (D * v - 2.5 * (L @ v)))
+    got = stencil.build(L, asm.particles).jacobian(v, D, 2.5, 1.5, 0.7)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-13 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("periodic", [(True, True), (False, False), (False, True)])
+@pytest.mark.parametrize("d", [0.05, 0.25])
+def test_the_truncated_stencil_is_within_its_tolerance_and_keeps_constants_and_mass(periodic, d):
+    # the dense L~ (the stencil applied to each unit vector) against the assembled L: within tol in the
+    # max-row-sum norm, with offsets dropped, rows summing to zero, zero V-weighted column sums and
+    # V L~ symmetric, to round-off in double precision
+    tol = 1e-5
+    asm = _assembly((24, 20), periodic, d)
+    full = stencil.build(asm.laplacian, asm.particles)
+    near = stencil.truncated(full, tol)
+    n = asm.particles.n
+    Lt = np.column_stack([near(e) for e in np.eye(n)])
+    L, V = asm.laplacian.toarray(), asm.volume
+    norm = np.abs(L).sum(axis=1).max()
+    assert len(near.shifts) < len(full.shifts)
+    assert 0.0 < np.abs(L - Lt).sum(axis=1).max() <= tol * norm
+    assert np.abs(Lt.sum(axis=1)).max() <= 1e-13 * norm
+    assert np.abs(V @ Lt).max() <= 1e-13 * norm * V.max()
+    VL = V[:, None] * Lt
+    assert np.abs(VL - VL.T).max() <= 1e-13 * np.abs(VL).max()
+
+
+def test_newton_with_the_truncated_single_precision_jacobian_takes_the_exact_jacobians_updates(monkeypatch):
+    # the SPH Jacobian (L~ in single precision) against Newton's own composition of lap_mu and lap_c on a
+    # disordered run: the same steps and Krylov iterations, and fields equal to far below the step's error
+    from sphch import discretization
+    from sphch.run import simulate
+    sc = make_scene(domain={"size": [32.0, 32.0]}, sph={"disorder": 0.05},
+                    time={"t_end": 300.0, "outputs": [100.0, 300.0]})
+    calls = []
+    jacobian = stencil.Stencil.jacobian
+    monkeypatch.setattr(stencil.Stencil, "jacobian",
+                        lambda self, *a: calls.append(self.weights.dtype) or jacobian(self, *a))
+    approximate, fields = simulate(sc, "sph", progress=False)
+    assert calls and set(calls) == {np.dtype(np.float32)}
+    monkeypatch.setattr(discretization.Discretization, "newton_jacobian",
+                        lambda self, a, hM, D, kh: lambda v: a * v - hM * self.lap_mu(D * v - kh * self.lap_c(v)))
+    exact, exact_fields = simulate(sc, "sph", progress=False)
+    assert approximate["status"] == exact["status"] == "ok"
+    assert (approximate["steps"], approximate["krylov_iterations"]) == (exact["steps"], exact["krylov_iterations"])
+    assert np.abs(fields["c"] - exact_fields["c"]).max() < 1e-6

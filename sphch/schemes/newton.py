@@ -367,7 +367,8 @@ class Factorisation:
 
 
 def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, lam=None):
-    """Newton's Jacobian J v = a v - h M Lmu (D v - kh Lc v); the preconditioner
+    """Newton's Jacobian J v = a v - h M Lmu (D v - kh Lc v) (``Discretization.newton_jacobian``: the
+    method's own one-pass operator where it has one); the preconditioner
     prec r = Lambda^-1 (a - h M Lmu (S - kh Lc))^-1 r by the method's resolvent (``_preconditioner``'s S
     and Lambda, None: 1); and, where that resolvent inverts its operator P exactly (``exact_resolvent``),
     prec J evaluated as one operator: J = P - h M Lmu (D - S), so
@@ -379,9 +380,7 @@ def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, l
     prec(jac(v)) as written."""
     disc, M = model.disc, model.fe.M
     scale = 1.0 if lam is None else 1.0 / lam
-
-    def jac(v):
-        return a * v - h * M * disc.lap_mu(D * v - kh * disc.lap_c(v))
+    jac = disc.newton_jacobian(a, h * M, D, kh)
 
     def prec(r):
         counts.solves += 1

@@ -32,6 +32,10 @@ from .resolvent import KrylovResolvent, LUResolvent, lattice_symbol
 from ..transforms import wavenumbers
 
 BOUND_MARGIN = 1.01  # on the ARPACK estimate of the largest eigenvalue of -L with disorder
+# ||L - L~||_inf / ||L||_inf of the truncated stencil in Newton's Jacobian (its weights in single
+# precision, 6e-8): far below GMRES's relative tolerances (1e-4 at the least), so Newton takes the
+# updates it takes with L itself
+JACOBIAN_TOL = 1e-5
 
 
 def supports(scene) -> str | None:
@@ -115,6 +119,25 @@ def discretize(scene) -> Discretization:
     def gradient_energy(c):
         return -0.5 * float((V * c) @ L_times(c))
 
+    jacobian = None
+    if isinstance(L_times, stencil.Stencil):
+        # Newton's Jacobian in one pass, over a stencil without the outermost offsets (nearly zero where
+        # disorder brings pairs to the support's edge), in single precision (docs/methods.md#newtons-jacobian).
+        # Its V-weighted column sums are zero where L's are, to single-precision rounding, which the
+        # Newton update's own mass restoration removes, so only a GMLS L, which leaks, is projected as
+        # Lmu is
+        near = stencil.truncated(L_times, JACOBIAN_TOL, np.float32)
+
+        def jacobian(a, hM, D, kh):
+            if asm.symmetric:
+                return lambda v: near.jacobian(v, D, kh, a, hM)
+
+            def projected(v):
+                y = near.jacobian(v, D, kh, 0.0, -1.0)
+                y -= np.sum(V * y) / V_sum
+                return a * v - hM * y
+            return projected
+
     def sample(c):
         return (S @ c).reshape(X.shape)
 
@@ -135,6 +158,7 @@ def discretize(scene) -> Discretization:
         lap_mu_raw=lambda v: L @ v,
         precondition=getattr(solve, "approximation", None),
         solve_lap=getattr(solve, "of_laplacian", None),
+        jacobian=jacobian,
         # the particles are the lattice's cells in its order (displaced, under disorder): its 5-point
         # stencil stands in for L, whose ~30 neighbours a row cost ten times as much to factorise
         matrices=squared(lambda: five_point_laplacian(scene)),

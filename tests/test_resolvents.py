@@ -48,11 +48,12 @@ def test_newtons_preconditioned_operator_is_the_preconditioner_applied_to_the_ja
     rng = np.random.default_rng(6)
     D, v = rng.uniform(-1.2, 21.0, disc.n), rng.standard_normal(disc.n)
     S = 5.0
-    jac, prec, pjac = newton.operators(model, 1.5, 0.7, 2.4, D, SimpleNamespace(solves=0), S, np.maximum(D, S) / S)
+    _, prec, pjac = newton.operators(model, 1.5, 0.7, 2.4, D, SimpleNamespace(solves=0), S, np.maximum(D, S) / S)
     if not disc.exact_resolvent:  # fem's P1 lattice inverse at free corners: a preconditioner only, and
         assert method == "fem" and raw is FREE  # the operator is prec(jac(v)) as written (not evidence)
         return
-    want = prec(jac(v))
+    # J composed of the method's exact Laplacians: ``jac`` may be the method's own, near J only (SPH's)
+    want = prec(1.5 * v - 0.7 * 1.3 * disc.lap_mu(D * v - 2.4 * disc.lap_c(v)))
     assert np.abs(pjac(v) - want).max() <= 1e-9 * np.abs(want).max()
 
 

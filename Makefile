@@ -10,6 +10,10 @@ REPORTS     ?= reports
 STUDY_FLAGS ?=
 # Sweeps parallelise by process; BLAS threads on 1e4-element vectors only add overhead.
 export OPENBLAS_NUM_THREADS ?= 1
+# Where the environment sets PYTHONDONTWRITEBYTECODE, no process keeps the bytecode it compiles, and each
+# one compiles numba, scipy and the rest again as it imports them (about 3 s a start; the tests and
+# sweeps start dozens): the recipes here let Python cache it in .venv and __pycache__ as usual.
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: study study-full test bench slow clean
 

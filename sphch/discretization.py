@@ -39,8 +39,9 @@ Lmu r in one pass (a method that diagonalises Lmu and the resolvent by one trans
 
 A method may also hand over ``jacobian(a, hM, D, kh)``: v -> a v - hM Lmu (D v - kh Lc v), Newton's
 Jacobian, in one pass, and, where it says so, only near that operator (in norm, to a relative tolerance
-far below GMRES's): the Jacobian serves only as GMRES's operator for Newton's update, and the exact
-residual, which decides when Newton stops, corrects what it misses.
+far below GMRES's; ``jacobian_tol``): the Jacobian serves only as GMRES's operator for Newton's update,
+and the exact residual, which decides when Newton stops, corrects what it misses. Newton takes it only
+where that tolerance, amplified by a bulk phase's D (``newton._near_enough``), stays below its own.
 
 A method may also hand over ``matrices()``: Lmu and Lmu Lc as sparse matrices (exact, or a sparse
 approximation of a method whose operators are not sparse), from which Newton's method assembles
@@ -105,6 +106,7 @@ class Discretization:
     # (a, hM, D, kh) -> (v -> a v - hM Lmu (D v - kh Lc v)), Newton's Jacobian, where a method applies it
     # in one pass, near the exact one to a stated tolerance (None: composed of lap_c and lap_mu)
     jacobian: Callable[[float, float, Vector, float], Callable[[Vector], Vector]] | None = None
+    jacobian_tol: float = 0.0               # ||J~ - J|| / ||J|| of ``jacobian``, the bound the method states
 
     @property
     def raw_lap_mu(self) -> Callable[[Vector], Vector]:
@@ -120,9 +122,11 @@ class Discretization:
     def resolvent_of_laplacian(self) -> Callable[[float, float, Vector], Vector]:
         return self.solve_lap or (lambda a, b, r: self.solve(a, b, self.lap_mu(r)))
 
-    def newton_jacobian(self, a: float, hM: float, D: Vector, kh: float) -> Callable[[Vector], Vector]:
-        """v -> a v - hM Lmu (D v - kh Lc v), Newton's Jacobian (the method's ``jacobian`` where it has one)."""
-        if self.jacobian is not None:
+    def newton_jacobian(self, a: float, hM: float, D: Vector, kh: float, near: bool = False
+                        ) -> Callable[[Vector], Vector]:
+        """v -> a v - hM Lmu (D v - kh Lc v), Newton's Jacobian: with ``near``, the method's ``jacobian``
+        where it has one (near J only), else composed of lap_c and lap_mu."""
+        if near and self.jacobian is not None:
             return self.jacobian(a, hM, D, kh)
         return lambda v: a * v - hM * self.lap_mu(D * v - kh * self.lap_c(v))
 

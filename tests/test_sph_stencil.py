@@ -111,8 +111,34 @@ def test_newton_with_the_truncated_single_precision_jacobian_takes_the_exact_jac
     approximate, fields = simulate(sc, "sph", progress=False)
     assert calls and set(calls) == {np.dtype(np.float32)}
     monkeypatch.setattr(discretization.Discretization, "newton_jacobian",
-                        lambda self, a, hM, D, kh: lambda v: a * v - hM * self.lap_mu(D * v - kh * self.lap_c(v)))
+                        lambda self, a, hM, D, kh, near: lambda v: a * v - hM * self.lap_mu(D * v - kh * self.lap_c(v)))
     exact, exact_fields = simulate(sc, "sph", progress=False)
     assert approximate["status"] == exact["status"] == "ok"
     assert (approximate["steps"], approximate["krylov_iterations"]) == (exact["steps"], exact["krylov_iterations"])
     assert np.abs(fields["c"] - exact_fields["c"]).max() < 1e-6
+
+
+def test_newton_takes_the_near_jacobian_only_where_the_bulk_does_not_amplify_its_error(monkeypatch):
+    # jacobian_tol x max D / s_cap within GMRES's tightest tolerance: the seed's periodic scene (max D
+    # within 4.6 s_cap) takes it, a deep quench's bulk (decades above the cap) gets J composed
+    from sphch import schemes
+    from sphch.schemes import newton
+    from sphch.sph import method
+    from sphch.thermo import FreeEnergy
+    sc = make_scene(domain={"size": [24.0, 24.0]}, sph={"disorder": 0.05})
+    d = method.discretize(sc)
+    model = schemes.Model(d, FreeEnergy.from_scene(sc), None)
+    cap = newton.s_cap(model)
+    assert 1e-5 < d.jacobian_tol < 2e-5
+    calls = []
+    jacobian = stencil.Stencil.jacobian
+    monkeypatch.setattr(stencil.Stencil, "jacobian", lambda self, *a: calls.append(1) or jacobian(self, *a))
+    rng = np.random.default_rng(3)
+    rhs = rng.standard_normal(d.n)
+    rhs -= np.sum(d.weights * rhs) / d.weights.sum()
+    for scale, near in ((4.6, True), (1e3, False)):
+        D = np.where(rng.random(d.n) < 0.5, scale * cap, -1.0)
+        assert newton._near_enough(d, D, cap) is near
+        calls.clear()
+        newton.jacobian_solve(model, 1.0, 5.0, 2.0 * 5.0, D, rhs, schemes.Trajectory(), 0.1)
+        assert bool(calls) is near

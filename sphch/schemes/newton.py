@@ -126,6 +126,17 @@ def _first_rtol(D, s_cap) -> float:
     return KRYLOV_RTOL_FIRST if d_max <= s_cap else max(KRYLOV_RTOL, KRYLOV_RTOL_FIRST * s_cap / d_max)
 
 
+def _near_enough(disc, D, s_cap) -> bool:
+    """Whether the method's own Jacobian (``Discretization.jacobian``, within ``jacobian_tol`` of J in norm)
+    may stand in for J: where its error, relative in each mode, is amplified by at most max D / s_cap and
+    stays within GMRES's tightest tolerance. The amplification is where a bulk phase's D exceeds the cap:
+    J's error in the bulk rows, about jacobian_tol D_max a mode, reaches the interfaces' rows, where J is
+    about kh lambda ~ s_cap at the shortest waves. On the seed's periodic scene max D stays within 4.6 s_cap;
+    on a quench at kT = 0.05 it is decades above it, and there the near Jacobian took three times the
+    Krylov iterations."""
+    return disc.jacobian_tol * max(float(D.max()), 0.0) <= KRYLOV_RTOL_MIN * s_cap
+
+
 def _preconditioner(D, s_cap):
     """The resolvent's S and the diagonal scaling Lambda of the Newton preconditioner.
 
@@ -366,9 +377,9 @@ class Factorisation:
         return _gmres(jac, rhs, lambda r: solve(r) * ratio, STALE_RTOL * rtol, counts, iterations)
 
 
-def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, lam=None):
-    """Newton's Jacobian J v = a v - h M Lmu (D v - kh Lc v) (``Discretization.newton_jacobian``: the
-    method's own one-pass operator where it has one); the preconditioner
+def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, lam=None, near: bool = False):
+    """Newton's Jacobian J v = a v - h M Lmu (D v - kh Lc v) (``Discretization.newton_jacobian``; with
+    ``near``, the method's own operator near J where it has one); the preconditioner
     prec r = Lambda^-1 (a - h M Lmu (S - kh Lc))^-1 r by the method's resolvent (``_preconditioner``'s S
     and Lambda, None: 1); and, where that resolvent inverts its operator P exactly (``exact_resolvent``),
     prec J evaluated as one operator: J = P - h M Lmu (D - S), so
@@ -380,7 +391,7 @@ def operators(model, a: float, h: float, kh: float, D, counts, S: float = 0.0, l
     prec(jac(v)) as written."""
     disc, M = model.disc, model.fe.M
     scale = 1.0 if lam is None else 1.0 / lam
-    jac = disc.newton_jacobian(a, h * M, D, kh)
+    jac = disc.newton_jacobian(a, h * M, D, kh, near)
 
     def prec(r):
         counts.solves += 1
@@ -424,20 +435,21 @@ def jacobian_solve(model, a: float, h: float, kh: float, D, rhs, counts, rtol: f
     and the residual of J is held to ``rtol`` too, as scipy's left-preconditioned GMRES does
     (``_gmres_checked``)."""
     disc, jac, cap = model.disc, None, s_cap(model)
+    near = _near_enough(disc, D, cap)
     if lu is not None and lu.made:
-        jac = operators(model, a, h, kh, D, counts)[0]
+        jac = operators(model, a, h, kh, D, counts, near=near)[0]
         x, converged = lu.gmres(jac, rhs, D, cap, rtol, counts, STALE_ITERATIONS)
     elif factorise and lu is not None:
         converged = False
     else:
-        jac, prec, pjac = operators(model, a, h, kh, D, counts, *_preconditioner(D, cap))
+        jac, prec, pjac = operators(model, a, h, kh, D, counts, *_preconditioner(D, cap), near=near)
         if float(D.max()) > LU_BULK * cap:
             x, converged = _gmres_checked(jac, pjac, prec, rhs, rtol, counts)
         else:
             x, converged = _gmres_preconditioned(pjac, prec(rhs), UNCHECKED * rtol, counts)
     if converged or lu is None:
         return x
-    jac = jac or operators(model, a, h, kh, D, counts)[0]
+    jac = jac or operators(model, a, h, kh, D, counts, near=near)[0]
     lu.refresh(disc, a, h * model.fe.M, kh, D, cap, counts)
     x, _ = lu.gmres(jac, rhs, D, cap, rtol, counts)
     return x

@@ -119,7 +119,7 @@ def discretize(scene) -> Discretization:
     def gradient_energy(c):
         return -0.5 * float((V * c) @ L_times(c))
 
-    jacobian = None
+    jacobian, jacobian_tol = None, 0.0
     if isinstance(L_times, stencil.Stencil):
         # Newton's Jacobian in one pass, over a stencil without the outermost offsets (nearly zero where
         # disorder brings pairs to the support's edge), in single precision (docs/methods.md#newtons-jacobian).
@@ -127,6 +127,7 @@ def discretize(scene) -> Discretization:
         # Newton update's own mass restoration removes, so only a GMLS L, which leaks, is projected as
         # Lmu is
         near = stencil.truncated(L_times, JACOBIAN_TOL, np.float32)
+        jacobian_tol = JACOBIAN_TOL + len(near.shifts) * float(np.finfo(np.float32).eps)  # and the rounding
 
         def jacobian(a, hM, D, kh):
             if asm.symmetric:
@@ -159,6 +160,7 @@ def discretize(scene) -> Discretization:
         precondition=getattr(solve, "approximation", None),
         solve_lap=getattr(solve, "of_laplacian", None),
         jacobian=jacobian,
+        jacobian_tol=jacobian_tol,
         # the particles are the lattice's cells in its order (displaced, under disorder): its 5-point
         # stencil stands in for L, whose ~30 neighbours a row cost ten times as much to factorise
         matrices=squared(lambda: five_point_laplacian(scene)),

@@ -153,8 +153,7 @@ def _operator_application() -> list[dict]:
         v = np.random.default_rng(0).standard_normal(disc.n)
         (t_lap, m_lap), (t_csr, m_csr) = (_cpu(f, 50) for f in (lambda: disc.lap_mu(v), lambda: L @ v))
         D = 1.0 + np.random.default_rng(1).random(disc.n)
-        near = disc.jacobian(1.5, 5.0, D, KAPPA)
-        composed = lambda v: 1.5 * v - 5.0 * disc.lap_mu(D * v - KAPPA * disc.lap_c(v))
+        near, composed = (disc.newton_jacobian(1.5, 5.0, D, KAPPA, near) for near in (True, False))
         (t_near, m_near), (t_comp, m_comp) = (_cpu(lambda: f(v), 50) for f in (near, composed))
         note = f"{n}^2 particles, {L.nnz} non-zeros in L; min of 3 rounds"
         rows += [

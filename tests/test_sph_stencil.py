@@ -110,8 +110,9 @@ def test_newton_with_the_truncated_single_precision_jacobian_takes_the_exact_jac
                         lambda self, *a: calls.append(self.weights.dtype) or jacobian(self, *a))
     approximate, fields = simulate(sc, "sph", progress=False)
     assert calls and set(calls) == {np.dtype(np.float32)}
+    composed = discretization.Discretization.newton_jacobian
     monkeypatch.setattr(discretization.Discretization, "newton_jacobian",
-                        lambda self, a, hM, D, kh, near: lambda v: a * v - hM * self.lap_mu(D * v - kh * self.lap_c(v)))
+                        lambda self, a, hM, D, kh, near: composed(self, a, hM, D, kh, near=False))
     exact, exact_fields = simulate(sc, "sph", progress=False)
     assert approximate["status"] == exact["status"] == "ok"
     assert (approximate["steps"], approximate["krylov_iterations"]) == (exact["steps"], exact["krylov_iterations"])

@@ -16,7 +16,7 @@
   (at most 3 at +-5 %, 6 at +-25 %, for dt >= 1); the lattice-preconditioned solves against the
   sparse LU (factorisation once per dt, then a solve).
 - One application of the engine's Laplacian (``lap_mu``, the stencil product of ``sph.stencil``)
-  against a plain scipy CSR product with the same matrix on 100^2 and 256^2 particles at +-5 %, the
+  against a plain scipy CSR product with the same matrix on 100^2 and 256^2 particles at +-5 %,
   Newton's Jacobian (``jacobian``: the truncated stencil in single precision, both products in one
   pass) against its composition of ``lap_c`` and ``lap_mu``, and the biharmonic as L (L v) against the
   formed L^2 on 256^2.

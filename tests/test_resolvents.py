@@ -53,7 +53,7 @@ def test_newtons_preconditioned_operator_is_the_preconditioner_applied_to_the_ja
         assert method == "fem" and raw is FREE  # the operator is prec(jac(v)) as written (not evidence)
         return
     # J composed of the method's exact Laplacians: ``jac`` may be the method's own, near J only (SPH's)
-    want = prec(1.5 * v - 0.7 * 1.3 * disc.lap_mu(D * v - 2.4 * disc.lap_c(v)))
+    want = prec(disc.newton_jacobian(1.5, 0.7 * model.fe.M, D, 2.4)(v))
     assert np.abs(pjac(v) - want).max() <= 1e-9 * np.abs(want).max()
 
 
